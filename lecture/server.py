@@ -376,7 +376,13 @@ def render_page() -> str:
         sections.append(f'<section{attrs}>{body}<aside class="notes">{s.notes_html}</aside></section>')
     demo_ids = json.dumps([s.id for s in slides if s.demo is not None])
     return PAGE.replace("{version}", __version__).replace("{demo_ids}", demo_ids).replace(
-        "{boot}", BOOT).replace("{sections}", "\n".join(sections))
+        "{boot}", BOOT).replace("{sections}", "\n".join(sections)).replace("{modulepreload}", MODULEPRELOAD)
+
+
+# the page's ES modules (lecture/web/*.js but plot.js, a classic script) are fetched at once, not
+# one import level after another
+MODULEPRELOAD = "\n".join(f'<link rel="modulepreload" href="/static/{p.name}">'
+                          for p in sorted(WEB.glob("*.js")) if p.name != "plot.js")
 
 
 PAGE = """<!doctype html>
@@ -391,19 +397,20 @@ PAGE = """<!doctype html>
 <link rel="stylesheet" href="/vendor/reveal.js/theme/black.css">
 <link rel="stylesheet" href="/vendor/katex/katex.min.css">
 <link rel="stylesheet" href="/static/deck.css">
+{modulepreload}
 </head><body>
 <div class="reveal"><div class="slides">
 {sections}
 </div></div>
 <script src="/vendor/reveal.js/reveal.js"></script>
 <script src="/static/plot.js"></script>
-<script src="/static/deck.js"></script>
+<script type="module" src="/static/main.js"></script>
 </body></html>
 """
 
 
 # Before the libraries load: open the socket and ask for the first frame of the slide the URL
-# names, so the render overlaps the page's start-up. deck.js adopts the socket and its replies.
+# names, so the render overlaps the page's start-up. transport.js adopts the socket and its replies.
 BOOT = """(() => {
   if (/receiver/i.test(location.search)) return;
   const id = decodeURIComponent((location.hash.match(/^#\\/([^/?#]+)/) || [])[1] || "");

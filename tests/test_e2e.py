@@ -285,3 +285,32 @@ def test_a_bad_value_in_a_link_is_named_and_the_frame_still_renders(server, chro
     assert "roughness" in msg and "0 to 1" in msg, msg
     assert page.locator(f"#{DEMO} input[name=roughness]").input_value() == "0.3"  # the slide's default
     page.close()
+
+
+def test_demo_state_seam_change_events_only_for_the_user(server, chromium):
+    """demo.getState()/setState(): setState shows a state without a "change" event; a user's
+    slider move emits one; the frame follows both."""
+    page = chromium.new_page(viewport={"width": 1280, "height": 720})
+    problems = watch(page)
+    page.goto(f"{server}/#/{DEMO}")
+    wait_painted(page, DEMO)
+    page.evaluate(f"""window.__changes = [];
+        window.__pbrDemos.get('{DEMO}').addEventListener('change', e => window.__changes.push(e.detail.name))""")
+    state = page.evaluate(f"window.__pbrDemos.get('{DEMO}').getState()")
+    default = page.evaluate(f"window.__pbrDemos.get('{DEMO}').defaults.view")
+    other = next(v for v in page.evaluate(f"window.__pbrDemos.get('{DEMO}').decl.views") if v != default)
+    assert state["view"] == default and state["params"] == {} and state["pins"] == {}
+    seq = page.evaluate(f"window.__pbrDemos.get('{DEMO}').seq")
+    page.evaluate(f"window.__pbrDemos.get('{DEMO}').setState({{params: {{roughness: 0.8}}, view: '{other}'}})")
+    wait_painted(page, DEMO, seq + 1)
+    assert page.locator(f"#{DEMO} input[name=roughness]").input_value() == "0.8"
+    assert "active" in page.get_attribute(f"#{DEMO} button[data-view={other}]", "class")
+    got = page.evaluate(f"window.__pbrDemos.get('{DEMO}').getState()")
+    assert got["params"] == {"roughness": 0.8} and got["view"] == other
+    assert page.evaluate("window.__changes") == []           # setState is not the user
+    page.fill(f"#{DEMO} input[name=roughness]", "0.5")
+    page.dispatch_event(f"#{DEMO} input[name=roughness]", "input")
+    page.click(f"#{DEMO} button[data-view={default}]")
+    assert list(dict.fromkeys(page.evaluate("window.__changes"))) == ["roughness", "view"]
+    assert problems == [], problems
+    page.close()

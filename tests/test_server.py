@@ -50,7 +50,7 @@ def test_page_has_every_slide_and_no_external_urls(client):
         assert f'id="{s.id}"' in r.text
     assert "http://" not in r.text and "https://" not in r.text  # offline: nothing from a CDN
     for asset in ("/vendor/reveal.js/reveal.js", "/vendor/reveal.js/plugin/notes.js", "/vendor/katex/katex.min.js",
-                  "/vendor/katex/katex.min.css", "/static/deck.js", "/static/plot.js", "/static/deck.css"):
+                  "/vendor/katex/katex.min.css", "/static/main.js", "/static/plot.js", "/static/deck.css"):
         assert client.get(asset).status_code == 200, asset
 
 

@@ -1,0 +1,48 @@
+// colorscale.js: owns a demo's colour bar: the gradient of the false-colour view the frame header
+// names (display 2 grey, 3 viridis), its value labels (linear or three log10 decades below the
+// top), and the log toggle (a user change goes to demo.set("log_scale", ...)).
+import { h, fmt } from "./dom.js";
+
+export function viridisCss(t) {
+  const c = [[0.2777, 0.0054, 0.334], [0.105, 1.4046, 1.3846], [-0.3309, 0.2148, 0.0951], [-4.6342, -5.7991, -19.3324],
+    [6.2283, 14.1799, 56.6906], [4.7764, -13.7451, -65.353], [-5.4355, 4.6459, 26.3124]];
+  const rgb = [0, 1, 2].map((i) => { let a = c[6][i]; for (let k = 5; k >= 0; k--) a = c[k][i] + t * a; return Math.round(255 * Math.min(1, Math.max(0, a))); });
+  return `rgb(${rgb.join(",")})`;
+}
+
+export class ColorScale {
+  constructor(demo) {
+    this.demo = demo;
+    this.colorbar = h("canvas", { class: "colorbar", width: 40, height: 400 });
+    this.labels = h("div", { class: "scale-labels" });
+    // every numeric scale can be switched to log10 (three decades), slide declaration or not
+    this.logBox = h("input", { type: "checkbox", name: "log_scale", title: "log10 scale, three decades below the top" });
+    this.onLog = () => demo.set("log_scale", this.logBox.checked);
+    this.el = h("div", { class: "scale" }, this.colorbar, this.labels, h("label", { class: "log-toggle" }, this.logBox, " log"));
+    this.key = null;
+  }
+  bind() { this.logBox.addEventListener("change", this.onLog); }
+  unbind() { this.logBox.removeEventListener("change", this.onLog); }
+  sync(logScale) { this.logBox.checked = !!logScale; }
+  draw(header) {
+    const key = `${header.display}|${header.scale_max}|${header.log_scale}`;
+    if (key === this.key) return;
+    this.key = key;
+    const c = this.colorbar.getContext("2d");
+    const numeric = header.display === 2 || header.display === 3;
+    this.el.classList.toggle("hidden", !numeric);
+    if (!numeric) return;
+    for (let y = 0; y < this.colorbar.height; y++) {
+      const t = 1 - y / (this.colorbar.height - 1);
+      c.fillStyle = header.display === 2 ? `rgb(${255 * t},${255 * t},${255 * t})` : viridisCss(t);
+      c.fillRect(0, y, this.colorbar.width, 1);
+    }
+    const top = header.scale_max, labels = [];
+    for (let i = 0; i <= 4; i++) {
+      const t = i / 4;
+      const v = header.log_scale ? top * Math.pow(10, 3 * (t - 1)) : top * t;
+      labels.push(h("span", { style: `bottom:${t * 100}%` }, fmt(v)));
+    }
+    this.labels.replaceChildren(...labels);
+  }
+}

@@ -1,0 +1,20 @@
+// dom.js: the small helpers every module uses (element builder, number format, term labels).
+export const h = (tag, attrs = {}, ...kids) => {
+  const el = document.createElement(tag);
+  for (const [k, v] of Object.entries(attrs)) {
+    if (k === "class") el.className = v; else if (k.startsWith("on")) el.addEventListener(k.slice(2), v);
+    else if (v !== undefined && v !== null) el.setAttribute(k, v);
+  }
+  for (const kid of kids) if (kid != null) el.append(kid);
+  return el;
+};
+
+export const fmt = (x) => {
+  if (typeof x !== "number") return String(x);
+  if (x === 0) return "0";
+  const a = Math.abs(x);
+  return a >= 1e4 || a < 1e-3 ? x.toExponential(2) : x.toPrecision(4).replace(/\.?0+$/, "");
+};
+
+export const TERM_LABEL = { full: "L\u2092 (full)", D: "D", G1_l: "G1(l)", G1_v: "G1(v)", G: "G", F: "F",
+  specular: "DFG/(4 n\u00b7v n\u00b7l)", diffuse: "diffuse", normal: "normal" };

@@ -1,0 +1,33 @@
+// probe.js: owns reading a pixel of the main render: a hover sends a probe request for that pixel
+// of the frame on screen (same params, same size) and the box shows the numbers the GPU computed.
+import { h, fmt } from "./dom.js";
+
+const IDLE = "hover the ball to read a pixel";
+
+export class Probe {
+  constructor(demo, canvas) {
+    this.demo = demo; this.canvas = canvas;
+    this.el = h("div", { class: "probe" }, IDLE);
+    this.onMove = (e) => this.at(e);
+    this.onLeave = () => (this.el.textContent = IDLE);
+  }
+  bind() { this.canvas.addEventListener("mousemove", this.onMove); this.canvas.addEventListener("mouseleave", this.onLeave); }
+  unbind() { this.canvas.removeEventListener("mousemove", this.onMove); this.canvas.removeEventListener("mouseleave", this.onLeave); }
+  at(e) {
+    const d = this.demo;
+    if (!d.frameHeader) return;
+    const r = this.canvas.getBoundingClientRect();
+    const size = d.frameHeader.size;
+    const x = Math.floor(((e.clientX - r.left) / r.width) * size), y = Math.floor(((e.clientY - r.top) / r.height) * size);
+    if (x < 0 || y < 0 || x >= size || y >= size) return;
+    d.transport.send({ type: "probe", view: d.id, seq: ++d.auxSeq, size, x, y, params: d.requestParams() });
+  }
+  show(p) {
+    if (!p.on_surface) { this.el.textContent = p.message || "off the ball"; return; }
+    const v3 = (a) => a.map((x) => x.toFixed(3)).join(", ");
+    this.el.replaceChildren(h("table", {},
+      ...[["n\u00b7l", fmt(p.NoL)], ["n\u00b7v", fmt(p.NoV)], ["n\u00b7h", fmt(p.NoH)], ["h\u00b7v", fmt(p.HoV)],
+        ["\u03b1", fmt(p.alpha)], ["k", fmt(p.k)], ["D", fmt(p.D)], ["G", fmt(p.G)], ["F", v3(p.F)],
+        ["f_r", v3(p.f_r)], ["L\u2092", v3(p.L_o)]].map(([k, v]) => h("tr", {}, h("th", {}, k), h("td", {}, v)))));
+  }
+}
