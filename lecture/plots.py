@@ -210,7 +210,10 @@ def plot_data(kind: str, P: dict, *, term: str | None = None, cos_weighted=False
     """JSON-able data of one plot for parameters P (lecture.params.validate).
 
     {"kind", "x", "series": [{"label", "y", "channel", "color"}...], "marks", "x_label",
-    "y_label", "title", "current", "scale", "params"}. ``at`` (optional): a probed pixel's world
+    "y_label", "title", "current", "scale", "params"}. A mark is an x value (a number, or
+    {"x", "label"}: a vertical line) or a y value ({"y", "label"}: a horizontal line); a series'
+    "color" (None: the renderer's foreground) and "dash" (a dash pattern, CSS px; absent or []:
+    solid) say how it is drawn. ``at`` (optional): a probed pixel's world
     n, v, l (Renderer.probe output), used as the current configuration instead of the ball's
     centre (v = n)."""
     if kind not in PLOTS:
@@ -263,7 +266,7 @@ def _curve_D(P, *, term, cos_weighted, log, at):
     return {"kind": "curve_D", "term": "D", "x": _lists(x), "x_label": "theta_h: angle between n and h (deg)",
             "y_label": "D (1/sr)", "title": f"GGX D, roughness {P['roughness']:g}, alpha {alpha:.4g} ({remap})",
             "series": _series(f"D, alpha = {alpha:.4g}", y),
-            "marks": {"current": cur["theta_h"], "uniform": 1.0 / math.pi},
+            "marks": {"current": cur["theta_h"], "uniform": {"y": 1.0 / math.pi, "label": "1/pi: alpha = 1 (flat)"}},
             "current": cur, "scale": _scale(y, log), "params": _params_summary(P)}
 
 
@@ -282,6 +285,27 @@ def _curve_G(P, *, term, cos_weighted, log, at):
             "current": cur, "scale": _scale(y, log), "params": _params_summary(P)}
 
 
+# Line styles (dash patterns in CSS px, scaled by the line width in matplotlib) that tell apart
+# materials whose colours are alike; the first is solid.
+DASHES = ((), (9, 4), (2, 3), (10, 3, 2, 3), (5, 2))
+ALIKE = 0.35  # two sRGB colours (0..1) nearer than this (Euclidean) are "alike": other line styles
+
+
+def material_colour(f0) -> str:
+    """The material's own colour: the sRGB encoding of its F0 (linear RGB), as #rrggbb."""
+    return _srgb_hex(f0)
+
+
+def _dashes(colours):
+    """A line style per colour: each takes the first style not used by an earlier, alike colour."""
+    rgb = [np.array([int(c[i:i + 2], 16) / 255 for i in (1, 3, 5)]) for c in colours]
+    out = []
+    for i, c in enumerate(rgb):
+        used = {out[j] for j in range(i) if np.linalg.norm(rgb[j] - c) < ALIKE}
+        out.append(next((k for k in range(len(DASHES)) if k not in used), i % len(DASHES)))
+    return [list(DASHES[k]) for k in out]
+
+
 @functools.lru_cache(maxsize=1)
 def _material_curves():
     c = np.cos(np.radians(_UNIFORM_90))
@@ -289,16 +313,20 @@ def _material_curves():
     for name, f0 in MATERIALS:
         F = brdf.F_Schlick(c, np.asarray(f0))
         extra = {}
+        coloured = len(set(f0)) > 1
         if name == "plastic":
             extra = {"y_lo": _lists(brdf.F_Schlick(c, np.full(3, PLASTIC_RANGE[0]))[:, 0]),
                      "y_hi": _lists(brdf.F_Schlick(c, np.full(3, PLASTIC_RANGE[1]))[:, 0])}
-            label = f"plastic ({PLASTIC_RANGE[0]:g}-{PLASTIC_RANGE[1]:g})"
+            label = f"plastic, F0 {PLASTIC_RANGE[0]:g}-{PLASTIC_RANGE[1]:g}"
+        elif coloured:
+            label = f"{name}, luminance of F0 ({', '.join(f'{v:g}' for v in f0)})"
         else:
-            label = f"{name} ({', '.join(f'{v:g}' for v in f0) if len(set(f0)) > 1 else f'{f0[0]:g}'})"
-        coloured = len(set(f0)) > 1
+            label = f"{name}, F0 {f0[0]:g}"
         out.append(dict(label=label, y=_lists(luminance(F)), channel="luminance" if coloured else None,
                         rgb=_lists(F) if coloured else None, f0=list(f0), material=name,
-                        color=_srgb_hex(np.asarray(f0) * 0.55) if coloured else "#888888", **extra))
+                        color=material_colour(f0), **extra))
+    for s, d in zip(out, _dashes([s["color"] for s in out])):
+        s["dash"] = d
     return tuple(out)
 
 
@@ -315,7 +343,7 @@ def _curve_F(P, *, term, cos_weighted, log, at):
     t, cur = _current(P, at, "F", False)
     cur.update(x=cur["theta_d"], y=_lists(t.F[0]))
     f0s = ", ".join(f"{v:.3g}" for v in F0)
-    current = [s | {"current": True} for s in _series("current F0", F, color="#000000")]
+    current = [s | {"current": True} for s in _series("current F0", F)]
     materials = [dict(s, current=False) for s in _material_curves()]
     return {"kind": "curve_F", "term": "F", "x": _lists(x), "x_label": "theta_d: angle between h and v (deg)",
             "y_label": "F (unitless)", "title": f"Fresnel-Schlick F, current F0 = ({f0s})",
@@ -383,7 +411,8 @@ def _albedo(P, *, term, cos_weighted, log, at):
     return {"kind": "albedo", "term": "specular", "x": _lists(ALBEDO_ROUGHNESS), "x_label": "roughness",
             "y_label": "directional albedo E (unitless)",
             "title": "Specular directional albedo with F = 1 (white furnace); 1 - E is lost",
-            "series": series, "marks": {"current": float(P["roughness"]), "furnace": 1.0},
+            "series": series, "marks": {"current": float(P["roughness"]),
+                                       "furnace": {"y": 1.0, "label": "E = 1: nothing lost"}},
             "current": cur, "scale": {"log": False, "top": 1.0, "bottom": 0.0, "decades": LOG_DECADES},
             "params": _params_summary(P)}
 
@@ -531,6 +560,25 @@ def _draw_polar(fig, main, others, log):
     fig.legend(loc="outside lower center", ncol=3, fontsize=7, framealpha=0.8)
 
 
+def _casing(color, background="#ffffff"):
+    """A thin outline in the background's opposite tone under a line whose colour is too near
+    the background to be seen (e.g. silver on white): the material keeps its own colour."""
+    import matplotlib.patheffects as pe
+    lum = lambda h: float(luminance(np.array([int(h[i:i + 2], 16) / 255 for i in (1, 3, 5)])))  # noqa: E731
+    if abs(lum(color) - lum(background)) > 0.35:
+        return None
+    return [pe.Stroke(linewidth=2.6, foreground="0.35"), pe.Normal()]
+
+
+def _y_marks(ax, main, x_right):
+    """y-valued marks (e.g. 1/pi on curve_D): horizontal lines, labelled at the right, above."""
+    for name, m in main["marks"].items():
+        if isinstance(m, dict) and isinstance(m.get("y"), (int, float)):
+            ax.axhline(m["y"], color="0.45", lw=0.9, ls="--", zorder=1)
+            ax.annotate(m.get("label", name), (x_right, m["y"]), xytext=(-3, 2), textcoords="offset points",
+                        ha="right", va="bottom", fontsize=7, color="0.3")
+
+
 def _draw_curve(fig, main, others, log):
     ax = fig.add_subplot()
     kind = main["kind"]
@@ -540,28 +588,31 @@ def _draw_curve(fig, main, others, log):
                 continue  # the materials are the same for every parameter set
             st = _style(s, None if lab is None else i - 1, "#1f4e9a")
             if lab is None and kind == "curve_F" and not s.get("current"):
-                st = dict(color=s["color"], lw=1.0, alpha=0.9)
+                st = dict(color=s["color"], lw=1.3, path_effects=_casing(s["color"]))
+                if s.get("dash"):
+                    st["dashes"] = [v / 1.3 for v in s["dash"]]  # px -> multiples of the line width
                 if s.get("y_lo"):
-                    ax.fill_between(d["x"], s["y_lo"], s["y_hi"], color=s["color"], alpha=0.25, lw=0)
+                    ax.fill_between(d["x"], s["y_lo"], s["y_hi"], color="0.55", alpha=0.25, lw=0)
+            elif lab is None and kind == "curve_F":
+                st = dict(color=s["color"] or "k", lw=2.2)
             ax.plot(d["x"], s["y"], label=s["label"] if lab is None else f"{lab} {s['channel'] or ''}".strip(), **st)
     cur = main["current"]
     pts = cur.get("points") or [{"label": "current" + (" (luminance)" if isinstance(cur["y"], list) else ""), "x": cur["x"],
                                  "y": cur["y"] if not isinstance(cur["y"], list) else float(luminance(cur["y"]))}]
-    for p in pts:
-        ax.plot([p["x"]], [p["y"]], "o", color="k", ms=5, zorder=5)
-        unit = " stops" if kind == "tone_curve" else " deg"
-        ax.annotate(f"{p['label']}: {p['x']:.1f}{unit}, {p['y']:.4g}", (p["x"], p["y"]),
-                    textcoords="offset points", xytext=(6, 6), fontsize=8)
+    unit = " stops" if kind == "tone_curve" else " deg"
+    for p, marker in zip(pts, "osD^v"):  # labelled in the legend, never over a curve
+        ax.plot([p["x"]], [p["y"]], marker, color="k", ms=5, zorder=5, ls="none",
+                label=f"{p['label']}: {p['x']:.1f}{unit}, {p['y']:.4g}")
     ax.axvline(cur["x"], color="0.5", lw=0.8, ls=":")
-    if kind == "curve_D":
-        ax.axhline(1 / math.pi, color="0.6", lw=0.8, ls="--")
-        ax.annotate("1/pi (alpha = 1: flat)", (88, 1 / math.pi), ha="right", va="bottom", fontsize=7, color="0.4")
+    _y_marks(ax, main, TONE_STOPS if kind == "tone_curve" else 90)
     if log:
         ax.set_yscale("log")
     elif kind in ("curve_G", "curve_F", "tone_curve"):
         ax.set_ylim(0, 1.05)
-    else:
-        ax.set_ylim(bottom=0)
+    else:  # room above the highest curve or mark for the mark's label
+        ys = [max(s["y"]) for d in [main] + [o for o, _ in others] for s in d["series"]]
+        ys += [m["y"] for m in main["marks"].values() if isinstance(m, dict) and "y" in m]
+        ax.set_ylim(0, 1.15 * max(ys + [1e-12]))
     ax.set_xlim(*((-TONE_STOPS, TONE_STOPS) if kind == "tone_curve" else (0, 90)))
     ax.set_xticks(np.arange(-TONE_STOPS, TONE_STOPS + 1, 2) if kind == "tone_curve" else np.arange(0, 91, 15))
     ax.set_xlabel(main["x_label"])
@@ -572,7 +623,7 @@ def _draw_curve(fig, main, others, log):
         fig.legend(loc="outside right upper", ncol=1, fontsize=6.5, framealpha=0.8,
                    title="F0: current, deck's materials", title_fontsize=6.5)
     else:
-        ax.legend(fontsize=7, framealpha=0.8)
+        ax.legend(fontsize=7, framealpha=0.8, loc="best")
 
 
 def _draw_albedo(fig, main, others):
@@ -587,7 +638,7 @@ def _draw_albedo(fig, main, others):
         for j, s in enumerate(d["series"]):
             ax.plot(x, s["y"], color=OVERLAY_COLORS[i % len(OVERLAY_COLORS)], lw=1.2, ls=("--", "-.", ":")[j % 3],
                     label=f"{lab}, {s['label']}")
-    ax.axhline(1.0, color="0.4", lw=0.8, ls="--")
+    _y_marks(ax, main, 1.0)  # E = 1, the furnace line: horizontal
     ax.axvline(main["current"]["x"], color="0.5", lw=0.8, ls=":")
     for p in main["current"]["points"]:
         ax.plot([p["x"]], [p["y"]], "o", color="k", ms=4, zorder=5)

@@ -394,3 +394,36 @@ def test_lobe_pick_points_land_on_the_lobe():
     assert r["n"] > 200 and r["inside"] == 1.0
     assert r["on"] > 0.8      # most land on the lobe, not the background
     assert r["top"] > 0.9     # the peak is among them
+
+
+# -- drawn right: marks, labels, the materials' own colours ----------------------------------------
+def test_y_valued_marks_are_y_values():
+    """1/pi on curve_D and the furnace line E = 1 are values of y (horizontal lines), not angles."""
+    d = plots.plot_data("curve_D", validate({"roughness": 0.5}))
+    assert d["marks"]["uniform"]["y"] == pytest.approx(1 / np.pi) and "x" not in d["marks"]["uniform"]
+    assert d["marks"]["uniform"]["label"]
+    a = plots.plot_data("albedo", validate({"roughness": 0.5}))
+    assert a["marks"]["furnace"]["y"] == 1.0 and "x" not in a["marks"]["furnace"]
+    assert a["marks"]["current"] == 0.5  # an x value stays a number
+
+
+def test_every_material_curve_is_labelled_in_its_own_colour():
+    from lecture.display import encode_sRGB
+    f = plots.plot_data("curve_F", validate({"metalness": 0.0}))
+    labels = [s["label"] for s in f["series"]]
+    assert all(labels) and len(set(labels)) == len(labels)
+    mats = [s for s in f["series"] if not s["current"]]
+    assert [s["material"] for s in mats] == [m for m, _ in plots.MATERIALS]  # aluminium and silver too
+    for s in mats:
+        want = np.round(encode_sRGB(np.asarray(s["f0"])) * 255)
+        got = [int(s["color"][i:i + 2], 16) for i in (1, 3, 5)]
+        assert got == pytest.approx(want, abs=0.5), s["material"]
+        assert s["material"] in s["label"]
+        assert ("luminance" in s["label"]) == (len(set(s["f0"])) > 1), s["label"]  # says when it is L(F0)
+    # alike colours get different line styles; the check itself can tell alike from unlike
+    rgb = {s["material"]: np.array([int(s["color"][i:i + 2], 16) / 255 for i in (1, 3, 5)]) for s in mats}
+    style = {s["material"]: tuple(s["dash"]) for s in mats}
+    alike = [(a, b) for a in rgb for b in rgb if a < b and np.linalg.norm(rgb[a] - rgb[b]) < plots.ALIKE]
+    assert ("aluminium", "silver") in alike and ("gold", "water") not in alike
+    for a, b in alike:
+        assert style[a] != style[b], (a, b)

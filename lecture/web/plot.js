@@ -31,6 +31,7 @@
     for (const [k, v] of Object.entries(data.marks || {})) {
       if (typeof v === "number") out.push({ label: k, x: v });
       else if (v && typeof v === "object" && typeof v.x === "number") out.push({ label: v.label || k, x: v.x, y: v.y });
+      else if (v && typeof v === "object" && typeof v.y === "number") out.push({ label: v.label || k, yOnly: v.y });
       else if (v && typeof v === "object" && typeof v.angle === "number") out.push({ label: v.label || k, x: v.angle });
     }
     return out;
@@ -63,6 +64,13 @@
     series(data, COLORS, 2.2, []);
     legend(g, data, W);
     for (const m of markList(data)) {
+      if (typeof m.yOnly === "number") {  // a y value: a horizontal line, labelled above it at the right
+        const Y = py(tr(data, m.yOnly));
+        if (!(Y >= M.t && Y <= H - M.b)) continue;
+        g.strokeStyle = "#fff"; g.setLineDash([6, 4]); g.beginPath(); g.moveTo(M.l, Y); g.lineTo(W - M.r, Y); g.stroke(); g.setLineDash([]);
+        g.fillStyle = "#fff"; g.textAlign = "right"; g.fillText(m.label, W - M.r - 2, Y - 4);
+        continue;
+      }
       if (m.x < R.xmin || m.x > R.xmax) continue;
       g.strokeStyle = "#fff"; g.setLineDash([2, 3]); g.beginPath(); g.moveTo(px(m.x), M.t); g.lineTo(px(m.x), H - M.b); g.stroke(); g.setLineDash([]);
       g.fillStyle = "#fff"; g.textAlign = "left"; g.fillText(m.label, px(m.x) + 3, M.t + 12);
