@@ -261,3 +261,36 @@ def test_export_endpoint_is_the_figure_render(gl):
     want = figures.render_image(gl, demo_of("ggx").validate({"view": "D", "roughness": 0.45}), 128)
     assert close(got, want) >= TOLERANCE_FRACTION
     assert got.std() > MIN_STD
+
+
+LOBE_DECK = """\
+  - {name: lobe, kind: plot, plot: lobe, size: 256, params: {view: specular, roughness: 0.4, light_theta: 50}}
+  - {name: lobe-overlay, kind: plot, plot: lobe, size: 192, params: {view: D, roughness: 0.2}, overlay: [{roughness: 0.5}]}
+"""
+
+
+def test_lobe_figures_are_byte_identical_on_a_rerun(tmp_path):
+    """The 3D lobe (pyvista, in its own process) gives the same bytes on a rerun, whatever else
+    its process rendered before, and is not a blank frame."""
+    write_slide(tmp_path / "slides", "010-lobe.md", "lobe", LOBE_DECK)
+    for run in ("a", "b"):
+        assert run_cli("--slides", tmp_path / "slides", "--out", tmp_path / run) == 0
+    for name in ("lobe", "lobe-overlay"):
+        a = (tmp_path / "a" / "lobe" / f"{name}.png").read_bytes()
+        assert a == (tmp_path / "b" / "lobe" / f"{name}.png").read_bytes(), f"{name}.png differs on a rerun"
+        img = load(tmp_path / "a" / "lobe" / f"{name}.png")
+        assert img.std() > MIN_STD, f"{name}.png is blank"
+
+
+def test_every_demo_slide_declares_a_figure():
+    """`make figures` covers the whole lecture: each slide with a demo has at least one figure,
+    normal maps, image-based lighting and tone mapping included."""
+    deck = load_deck()
+    figs = figures.declared_figures(deck, default_size=128)
+    with_figs = {f.slide for f in figs}
+    missing = [s.file for s in deck if s.demo is not None and s.id not in with_figs]
+    assert not missing, f"demo slides without a figure: {', '.join(missing)}"
+    P = [Q for f in figs for Q in ([f.P] + [t[1] for row in f.tiles for t in row])]
+    assert any(Q["normal_map"] != "off" for Q in P), "a normal-map figure"
+    assert any(Q["lighting"] in ("ibl", "both") for Q in P), "an image-based-lighting figure"
+    assert len({Q["tonemap"] for Q in P}) >= 3, "the tone maps side by side"
