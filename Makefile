@@ -5,12 +5,13 @@ VENV := .venv
 PY := $(VENV)/bin/python
 HOST ?= 127.0.0.1
 PORT ?= 8000
+CLASSROOM_HOST ?= 0.0.0.0
 
 # Debian packages the project needs: Mesa's EGL/GL (headless rendering) and chromium (tests).
 SYSTEM_LIBS := libegl1 libegl-mesa0 libgl1-mesa-dri libgles2 libglib2.0-0 libxrender1 libxext6 libx11-6 libgomp1
 SYSTEM_TEST := chromium fonts-dejavu-core
 
-.PHONY: setup system system-test serve test bench figures lint clean
+.PHONY: setup system system-test serve classroom test bench figures lint clean
 
 setup: system $(VENV)/.installed node_modules/.installed
 
@@ -42,6 +43,10 @@ node_modules/.installed: package.json package-lock.json
 
 serve: setup
 	$(VENV)/bin/pbr-lecture serve --host $(HOST) --port $(PORT)
+
+# the room must reach it: every interface by default (make classroom CLASSROOM_HOST=... PORT=...)
+classroom: setup
+	$(VENV)/bin/pbr-lecture serve --classroom --host $(CLASSROOM_HOST) --port $(PORT)
 
 test: setup system-test
 	$(PY) -m pytest -q -rs

@@ -160,7 +160,7 @@ def cmd_serve(args):
     # the user's files reach the render workers through the environment; checked here first
     for _, path, var, _ in _user_files(args):
         os.environ[var] = path
-    serve(args.host, args.port)
+    serve(args.host, args.port, classroom=args.classroom)
 
 
 def main(argv=None):
@@ -198,6 +198,9 @@ def main(argv=None):
     p.add_argument("--port", type=int, default=8000)
     p.add_argument("--env", metavar="FILE.hdr", help="an HDR environment of your own for environment=file")
     p.add_argument("--normal-map", metavar="IMAGE", help="a normal map image of your own for normal_map=image")
+    p.add_argument("--classroom", action="store_true",
+                   help="classroom mode: prints a presenter link (with a secret token) and an audience "
+                        "link; the audience follows the presenter's slides and demos live")
     p.set_defaults(fn=cmd_serve)
     args = ap.parse_args(argv)
     try:

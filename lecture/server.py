@@ -62,7 +62,7 @@ def _query_params(request: Request) -> dict:
     return {k: v for k, v in request.query_params.items() if k not in skip}
 
 
-def create_app(render_workers: int | None = None, warm: bool = True) -> FastAPI:
+def create_app(render_workers: int | None = None, warm: bool = True, classroom=None) -> FastAPI:
     n = render_workers or int(os.environ.get("PBR_RENDER_WORKERS", "2"))
     render_pool = workers.Pool("render", n, workers._init_render_worker)
     lobe_pool = workers.Pool("lobe", 1, workers._init_lobe_worker)
@@ -169,6 +169,9 @@ def create_app(render_workers: int | None = None, warm: bool = True) -> FastAPI:
         finally:
             session.close()
 
+    if classroom is not None:  # `serve --classroom`: lecture.classroom's routes (state sync, QR)
+        from .classroom import mount
+        mount(app, classroom, _demos, lambda: [s.id for s in load_deck(SLIDES_DIR)])
     return app
 
 
@@ -422,10 +425,16 @@ BOOT = """(() => {
 })();"""
 
 
-def serve(host: str = "127.0.0.1", port: int = 8000):
+def serve(host: str = "127.0.0.1", port: int = 8000, classroom: bool = False):
     import uvicorn
     print(f"PBR Lecture {__version__}: http://{host}:{port}/  (Ctrl-C stops)", flush=True)
+    room = None
+    if classroom:
+        from .classroom import make_room
+        room = make_room(host, port)
+        print(f"Classroom mode.\n  presenter (keep this link to yourself): {room.presenter_url}\n"
+              f"  audience (on the title slide, with its QR code): {room.audience_url}", flush=True)
     # frames up to 1 MiB reach the app, which answers anything over MAX_MESSAGE with a clear error
     # on the same socket; only beyond that does the WebSocket layer itself close the connection
-    uvicorn.run(create_app(), host=host, port=port, log_level="warning", ws_max_size=1 << 20)
+    uvicorn.run(create_app(classroom=room), host=host, port=port, log_level="warning", ws_max_size=1 << 20)
     print("PBR Lecture stopped.", flush=True)
