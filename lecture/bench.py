@@ -186,7 +186,13 @@ def bench_figures(results: dict):
     results["baseline_figure_2048_s"] = time.perf_counter() - t0
 
 
-SECTIONS = {"render": bench_render, "ibl": bench_ibl, "browser": bench_browser, "figures": bench_figures}
+def bench_classroom(results: dict):
+    """Classroom mode: presenter input to the frame at the last of N followers (lecture.bench_classroom)."""
+    from .bench_classroom import bench_classroom as run
+    run(results)
+
+
+SECTIONS = {"render": bench_render, "ibl": bench_ibl, "browser": bench_browser, "figures": bench_figures, "classroom": bench_classroom}
 
 
 def main(argv=None):

@@ -23,14 +23,25 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+class ServedURL(str):
+    """The base URL; in classroom mode also the two links the server printed."""
+    presenter: str | None = None
+    audience: str | None = None
+
+
 @contextlib.contextmanager
-def served(port: int | None = None, timeout: float = 120.0):
-    """`make serve PORT=...` in its own process group; yields the base URL; stops it with SIGINT."""
+def served(port: int | None = None, timeout: float = 120.0, classroom: bool = False):
+    """`make serve PORT=...` in its own process group; yields the base URL; stops it with SIGINT.
+    With classroom=True, `make classroom` on 127.0.0.1, and the URL carries the printed links."""
     port = port or free_port()
-    log = open(ROOT / "build" / f"serve-{port}.log", "w") if (ROOT / "build").is_dir() else subprocess.DEVNULL
-    proc = subprocess.Popen(["make", "-s", "serve", f"PORT={port}"], cwd=ROOT, stdout=log, stderr=subprocess.STDOUT,
-                            start_new_session=True)
-    url = f"http://127.0.0.1:{port}"
+    if classroom:
+        (ROOT / "build").mkdir(exist_ok=True)
+    log_path = ROOT / "build" / f"serve-{port}.log"
+    log = open(log_path, "w") if (ROOT / "build").is_dir() else subprocess.DEVNULL
+    cmd = ["make", "-s", "classroom", f"PORT={port}", "CLASSROOM_HOST=127.0.0.1"] if classroom else \
+        ["make", "-s", "serve", f"PORT={port}"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    url = ServedURL(f"http://127.0.0.1:{port}")
     try:
         t0 = time.monotonic()
         while True:
@@ -43,6 +54,12 @@ def served(port: int | None = None, timeout: float = 120.0):
                 if time.monotonic() - t0 > timeout:
                     raise TimeoutError(f"the server did not answer on {url} within {timeout:.0f} s")
                 time.sleep(0.2)
+        if classroom:
+            for line in log_path.read_text().splitlines():
+                if "presenter" in line and "#presenter=" in line:
+                    url.presenter = line.split()[-1]
+                elif line.strip().startswith("audience"):
+                    url.audience = line.split()[-1]
         yield url
     finally:
         with contextlib.suppress(ProcessLookupError):

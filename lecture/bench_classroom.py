@@ -1,0 +1,204 @@
+"""`make bench`, classroom section: one presenter and N followers (non-browser WebSocket clients
+that do what the follower page does) against the server started as `make classroom` starts it.
+
+The presenter drags the GGX slide's roughness at 60 Hz: each input is one classroom update (and
+its own draft frame request, as the presenter's page sends). Each follower holds the classroom
+socket and a frame socket; on every state it is sent it asks for the frame of the lecturer's
+parameters, latest wins (one frame in flight, the newest state waiting), as the page does.
+
+- classroom_<N>_followers_ms_p95: from a presenter input to the first frame at least that new at
+  the last of the N followers (p50 beside it), over the drag.
+- classroom_renders_per_state: frame renders the server ran during the drag (its /metrics) per
+  distinct requested state (demo parameters, size, quality); 1 when identical requests are
+  rendered once and fanned out.
+- classroom_followers_max: the largest N of 30, 100, 300 whose p95 stays under 100 ms.
+"""
+from __future__ import annotations
+
+import asyncio
+import json
+import re
+import struct
+import time
+import urllib.request
+
+import numpy as np
+
+DEMO = "ggx"
+DRAFT_SIZE = 320      # the page's frame size while a slider moves (deck.js DRAG_SIZE)
+
+
+def _pct(xs, q):
+    return float(np.percentile(np.asarray(xs, float), q)) if xs else None
+
+
+def frame_renders(url: str) -> float | None:
+    """Frame renders the server ran so far, from its Prometheus /metrics (None if it has none)."""
+    try:
+        with urllib.request.urlopen(url + "/metrics", timeout=5) as r:
+            text = r.read().decode()
+    except OSError:
+        return None
+    total = None
+    for line in text.splitlines():
+        m = re.match(r'^(pbr_\w*render\w*_total|pbr_jobs_total)\{([^}]*)\}\s+([0-9.e+]+)$', line)
+        if m and 'frame' in m.group(2) and 'cache' not in m.group(1):
+            total = (total or 0.0) + float(m.group(3))
+    return total
+
+
+class Follower:
+    def __init__(self, ws_base: str):
+        self.ws_base = ws_base
+        self.arrivals: list[tuple[int, float]] = []   # (frame seq, time)
+        self.in_flight = False
+        self.pending = None                            # the newest state's (seq, params)
+        self.states = 0
+        self.ready = asyncio.Event()
+        self.requested: set = set()
+
+    async def start(self):
+        import websockets
+        self.cls = await websockets.connect(self.ws_base + "/classroom/ws", max_size=1 << 22)
+        self.frames = await websockets.connect(self.ws_base + "/ws", max_size=1 << 22)
+        self.tasks = [asyncio.create_task(self._read_state()), asyncio.create_task(self._read_frames())]
+
+    async def _read_state(self):
+        async for text in self.cls:
+            msg = json.loads(text)
+            if msg["type"] != "state":
+                continue
+            self.states += 1
+            self.ready.set()
+            d = msg["demos"].get(DEMO)
+            if d is None or msg["seq"] is None:
+                continue
+            self.pending = (msg["seq"], d["params"])
+            if not self.in_flight:
+                await self._request()
+
+    async def _request(self):
+        seq, params = self.pending
+        self.pending = None
+        self.in_flight = True
+        self.requested.add(json.dumps(params, sort_keys=True))
+        await self.frames.send(json.dumps({"type": "frame", "view": DEMO, "seq": seq, "size": DRAFT_SIZE,
+                                           "draft": True, "params": params}))
+
+    async def _read_frames(self):
+        async for data in self.frames:
+            if isinstance(data, str):
+                continue  # an error or a busy note: the next state asks again
+            n = struct.unpack("<I", data[:4])[0]
+            header = json.loads(data[4:4 + n])
+            self.arrivals.append((header["seq"], time.perf_counter()))
+            self.in_flight = False
+            if self.pending is not None:
+                await self._request()
+
+    async def close(self):
+        for t in self.tasks:
+            t.cancel()
+        for ws in (self.cls, self.frames):
+            await ws.close()
+
+
+async def _drive(url: str, token: str, n: int, events: int) -> dict:
+    import websockets
+    base = url.replace("http://", "ws://")
+    followers = [Follower(base) for _ in range(n)]
+    for i in range(0, n, 50):  # a room joining: 50 at a time
+        await asyncio.gather(*(f.start() for f in followers[i:i + 50]))
+    await asyncio.wait_for(asyncio.gather(*(f.ready.wait() for f in followers)), 30)
+    p = await websockets.connect(base + "/classroom/ws")
+    await p.send(json.dumps({"type": "hello", "token": token}))
+    while True:
+        msg = json.loads(await p.recv())
+        if msg["type"] == "hello":
+            assert msg["role"] == "presenter", msg
+            break
+        if msg["type"] == "error":
+            raise SystemExit(f"bench: the presenter token was refused: {msg['message']}")
+    pframes = await websockets.connect(base + "/ws", max_size=1 << 22)
+
+    async def drain(ws):
+        async for _ in ws:
+            pass
+    drains = [asyncio.create_task(drain(p)), asyncio.create_task(drain(pframes))]
+    # warm-up: a few states, so the first frames' set-up is not timed
+    for i in range(5):
+        await p.send(json.dumps({"type": "update", "seq": i, "slide": {"id": DEMO},
+                                 "demos": {DEMO: {"params": {"roughness": 0.5 + i / 100}}}}))
+        await asyncio.sleep(0.1)
+    await asyncio.sleep(0.5)
+    renders0 = frame_renders(url)
+    sent: dict[int, float] = {}
+    states = set()
+    t0 = time.perf_counter()
+    for i in range(events):
+        seq = 1000 + i
+        params = {"roughness": round(0.05 + 0.9 * (0.5 + 0.5 * np.sin(i / 12)), 2)}
+        states.add(json.dumps(params, sort_keys=True))
+        sent[seq] = time.perf_counter()
+        await p.send(json.dumps({"type": "update", "seq": seq, "demos": {DEMO: {"params": params}}}))
+        await pframes.send(json.dumps({"type": "frame", "view": DEMO, "seq": seq, "size": DRAFT_SIZE,
+                                       "draft": True, "params": params}))
+        await asyncio.sleep(max(0.0, t0 + (i + 1) / 60 - time.perf_counter()))
+    await asyncio.sleep(1.5)
+    renders1 = frame_renders(url)
+    lat, missed = [], 0
+    arrivals = [sorted(f.arrivals) for f in followers]
+    for seq, t in sent.items():
+        worst = 0.0
+        for arr in arrivals:
+            ts = [ta for (s, ta) in arr if s >= seq and ta >= t]
+            if not ts:
+                worst = None
+                break
+            worst = max(worst, min(ts) - t)
+        if worst is None:
+            missed += 1
+        else:
+            lat.append(worst * 1e3)
+    requested = set().union(*(f.requested for f in followers)) | states
+    out = {"p50": _pct(lat, 50), "p95": _pct(lat, 95), "missed": missed, "inputs": len(sent),
+           "frames_per_follower": float(np.mean([len(a) for a in arrivals])),
+           "states_per_follower": float(np.mean([f.states for f in followers]))}
+    if renders0 is not None and renders1 is not None:
+        out["renders_per_state"] = (renders1 - renders0) / max(1, len(requested))
+    for t in drains:
+        t.cancel()
+    await p.close(); await pframes.close()
+    await asyncio.gather(*(f.close() for f in followers), return_exceptions=True)
+    return out
+
+
+def bench_classroom(results: dict, events: int = 240, counts=(30, 100, 300)):
+    from .e2e import served
+    with served(classroom=True) as url:
+        if not url.presenter:
+            raise SystemExit("bench: the server did not print a presenter link")
+        token = url.presenter.split("#presenter=", 1)[1]
+        # baseline in the same run: one presenter and a single follower
+        one = asyncio.run(_drive(url, token, 1, events))
+        results["classroom_1_follower_ms_p95"] = one["p95"]
+        best = 0
+        for n in counts:
+            r = asyncio.run(_drive(url, token, n, events))
+            results[f"classroom_{n}_followers_ms_p50"] = r["p50"]
+            results[f"classroom_{n}_followers_ms_p95"] = r["p95"]
+            results[f"classroom_{n}_followers_missed"] = r["missed"]
+            results[f"classroom_{n}_followers_frames_each"] = r["frames_per_follower"]
+            if n == 30:
+                results["classroom_renders_per_state"] = r.get("renders_per_state")
+            if r["p95"] is not None and r["p95"] < 100 and not r["missed"]:
+                best = n
+            else:
+                break
+        results["classroom_followers_max"] = best
+
+
+if __name__ == "__main__":
+    res: dict = {}
+    bench_classroom(res)
+    print(json.dumps(res, indent=2))
