@@ -55,6 +55,7 @@ class Demo:
     plots: list[str]
     primary_views: int = 0            # how many of ``views`` the slide declared
     compare: dict | None = None       # {label, set}: the same state with these changes, side by side
+    look: str = ""                    # what to look for: the hint the page shows while studying
 
     def defaults(self) -> dict:
         return validate({**self.fixed, "view": self.views[0]}, self.decl)
@@ -72,7 +73,7 @@ class Demo:
         return {"views": self.views, "primary_views": self.primary_views or len(self.views),
                 "params": [p.public() for p in self.params.values()],
                 "fixed": {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.fixed.items()},
-                "presets": self.presets, "plots": self.plots, "compare": self.compare,
+                "presets": self.presets, "plots": self.plots, "compare": self.compare, "look": self.look,
                 "defaults": {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.defaults().items()}}
 
 
@@ -104,9 +105,12 @@ def _parse_demo(raw: Any, where: str) -> Demo:
         return SlideError(f"{where}: demo.{fld}: {msg}")
     if not isinstance(raw, dict):
         raise err("", "must be a mapping")
-    unknown = set(raw) - {"views", "params", "fixed", "presets", "plots", "compare"}
+    unknown = set(raw) - {"views", "params", "fixed", "presets", "plots", "compare", "look"}
     if unknown:
-        raise err(sorted(unknown)[0], "unknown field (known: views, params, fixed, presets, plots, compare)")
+        raise err(sorted(unknown)[0], "unknown field (known: views, params, fixed, presets, plots, compare, look)")
+    look = raw.get("look", "")
+    if not isinstance(look, str):
+        raise err("look", "must be a text (what to look for)")
     views = raw.get("views") or ["full"]
     if not isinstance(views, list) or not views:
         raise err("views", "must be a non-empty list")
@@ -144,7 +148,7 @@ def _parse_demo(raw: Any, where: str) -> Demo:
     declared_views = list(views)
     views = declared_views + [v for v in SOLO_VIEWS if v not in declared_views]
     return Demo(views=views, params=params, decl=decl, fixed=fixed, presets=presets, plots=list(plots),
-                primary_views=len(declared_views), compare=compare)
+                primary_views=len(declared_views), compare=compare, look=look.strip())
 
 
 def _check_set(entry, decl, err, where: str) -> None:

@@ -314,3 +314,72 @@ def test_demo_state_seam_change_events_only_for_the_user(server, chromium):
     assert list(dict.fromkeys(page.evaluate("window.__changes"))) == ["roughness", "view"]
     assert problems == [], problems
     page.close()
+
+
+SIZES = [(1280, 720), (1920, 1080)]
+
+
+def test_visual_check_every_slide_at_projector_and_laptop_sizes(server, chromium):
+    """Every slide at 1280x720 and 1920x1080 (one page, resized): no text outside the slide or
+    clipped by its box, no control over a render or a plot, and at 1280x720 no text the page draws
+    under 14 px on screen (the page's own report, report.js; canvas text as the plots report it).
+    Screenshots: build/e2e/visual-<size>-<slide>.png."""
+    page = chromium.new_page(viewport={"width": SIZES[0][0], "height": SIZES[0][1]})
+    problems = watch(page)
+    page.goto(server + "/")
+    page.wait_for_function("window.Reveal && Reveal.isReady()")
+    page.evaluate("Reveal.configure({transition: 'none', backgroundTransition: 'none'})")
+    page.wait_for_function("window.__pbrStats.mathDone === true", timeout=20000)
+    page.evaluate("document.fonts.ready")
+    failures, smallest = [], {}
+    for w, h in SIZES:
+        page.set_viewport_size({"width": w, "height": h})
+        for s in load_deck():
+            page.evaluate(f"Reveal.slide(...Object.values(Reveal.getIndices(document.getElementById('{s.id}'))))")
+            if s.demo is not None:
+                wait_painted(page, s.id)
+            page.evaluate("new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
+            text = page.evaluate("__pbrTextReport()")
+            layout = page.evaluate("__pbrLayoutReport()")
+            page.screenshot(path=str(ART / f"visual-{w}x{h}-{s.file[:-3]}.png"))
+            for kind, items in layout.items():
+                failures += [f"{w}x{h} {s.id}: {kind}: {x}" for x in items]
+            smallest[(w, h, s.id)] = text
+            # a plot library that reports its canvas text must report it for every plot it drew
+            if page.evaluate("!!(window.PBRPlot && PBRPlot.minTextPx)"):
+                missing = page.evaluate("""[...Reveal.getCurrentSlide().querySelectorAll('canvas.plot:not(.plot-lobe)')]
+                    .filter(c => c.dataset.seq && !c.dataset.minTextPx).map(c => c.dataset.kind)""")
+                failures += [f"{w}x{h} {s.id}: plot {k} did not report its text size" for k in missing]
+    small = {k[2]: v for k, v in smallest.items() if k[:2] == SIZES[0] and v["min_px"] < 14}
+    assert not small, "text under 14 px at 1280x720: " + "; ".join(
+        f"{sid}: {v['min_px']:.1f} px '{v['text']}' ({v['where']})" for sid, v in small.items())
+    assert not failures, "\n".join(failures[:30])
+    # the report sees text: every slide has some, none is smaller than it is on screen
+    assert all(v["items"] > 0 for v in smallest.values())
+    assert problems == [], problems
+    page.close()
+
+
+def test_study_panel_hides_with_one_key_and_the_choice_is_in_the_link(server, chromium):
+    page = chromium.new_page(viewport={"width": 1280, "height": 720})
+    problems = watch(page)
+    page.goto(f"{server}/#/{DEMO}")
+    wait_painted(page, DEMO)
+    look = f"#{DEMO} .look"
+    assert page.is_visible(look)
+    text = page.inner_text(look)
+    assert "What to look for" in text and "Roughness" in text      # the parameters' help texts
+    page.click(f"#{DEMO} details.more summary")                       # the slide's precise notes
+    assert "Precise" not in page.inner_text(f"#{DEMO} details.more") and page.is_visible(f"#{DEMO} .more-body")
+    assert "Walter" in page.inner_text(f"#{DEMO} .more-body")
+    page.keyboard.press("Escape")
+    page.evaluate("document.activeElement && document.activeElement.blur()")
+    page.keyboard.press("w")
+    assert not page.is_visible(look) and "mode=present" in page.url
+    page.goto(page.url)                                               # the link opens presenting
+    wait_painted(page, DEMO)
+    assert not page.is_visible(look)
+    page.keyboard.press("w")
+    assert page.is_visible(look) and "mode=present" not in page.url
+    assert problems == [], problems
+    page.close()

@@ -10,28 +10,41 @@ export function viridisCss(t) {
   return `rgb(${rgb.join(",")})`;
 }
 
+// what a false-colour view shows, with its unit (the value is the luminance of an RGB quantity)
+export const QUANTITY = {
+  D: "D (1/sr)", G1_l: "G1(l) (unitless)", G1_v: "G1(v) (unitless)", G: "G (unitless)",
+  F: "luminance of F (unitless)", specular: "luminance of specular fᵣ (1/sr)",
+  diffuse: "luminance of diffuse fᵣ (1/sr)", full: "luminance of Lₒ (I/d², d in ball radii)",
+};
+
 export class ColorScale {
   constructor(demo) {
     this.demo = demo;
     this.colorbar = h("canvas", { class: "colorbar", width: 40, height: 400 });
     this.labels = h("div", { class: "scale-labels" });
     // every numeric scale can be switched to log10 (three decades), slide declaration or not
-    this.logBox = h("input", { type: "checkbox", name: "log_scale", title: "log10 scale, three decades below the top" });
+    this.logBox = h("input", { type: "checkbox", name: "log_scale", id: `${demo.id}-log_scale` });
     this.onLog = () => demo.set("log_scale", this.logBox.checked);
-    this.el = h("div", { class: "scale" }, this.colorbar, this.labels, h("label", { class: "log-toggle" }, this.logBox, " log"));
+    this.title = h("div", { class: "scale-title" });
+    this.el = h("div", { class: "scale" }, this.title, h("div", { class: "scale-bar" }, this.colorbar, this.labels));
+    // a labelled control, in the controls column (shown while a numeric scale is)
+    this.logRow = h("div", { class: "control control-bool log-toggle", title: "log10 scale: three decades below the top" },
+      h("label", { for: `${demo.id}-log_scale` }, this.logBox, " Colour scale: log₁₀ (3 decades)"));
     this.key = null;
   }
   bind() { this.logBox.addEventListener("change", this.onLog); }
   unbind() { this.logBox.removeEventListener("change", this.onLog); }
   sync(logScale) { this.logBox.checked = !!logScale; }
-  draw(header) {
-    const key = `${header.display}|${header.scale_max}|${header.log_scale}`;
+  draw(header, term) {
+    const key = `${header.display}|${header.scale_max}|${header.log_scale}|${term}`;
     if (key === this.key) return;
     this.key = key;
     const c = this.colorbar.getContext("2d");
     const numeric = header.display === 2 || header.display === 3;
     this.el.classList.toggle("hidden", !numeric);
+    this.logRow.classList.toggle("hidden", !numeric);
     if (!numeric) return;
+    this.title.textContent = (QUANTITY[term] || term) + (header.log_scale ? ", log₁₀ scale" : "");
     for (let y = 0; y < this.colorbar.height; y++) {
       const t = 1 - y / (this.colorbar.height - 1);
       c.fillStyle = header.display === 2 ? `rgb(${255 * t},${255 * t},${255 * t})` : viridisCss(t);

@@ -9,13 +9,17 @@ export class Controls {
   constructor(demo) {
     this.demo = demo;
     const decl = demo.decl;
-    this.terms = h("div", { class: "terms", role: "group", "aria-label": "term" });
+    // the solo buttons: one labelled group, the slide's declared views first
+    const labelId = `${demo.id}-terms-label`;
+    const buttons = h("div", { class: "term-buttons" });
+    this.terms = h("div", { class: "terms", role: "group", "aria-labelledby": labelId },
+      h("div", { class: "group-label", id: labelId }, "Show"), buttons);
     this.viewButtons = {};
     decl.views.forEach((v, i) => {
       const extra = i >= (decl.primary_views || decl.views.length);
       const b = h("button", { class: extra ? "term extra" : "term", "data-view": v, onclick: () => demo.set("view", v),
         title: extra ? "solo this term" : "" }, TERM_LABEL[v] || v);
-      this.viewButtons[v] = b; this.terms.append(b);
+      this.viewButtons[v] = b; buttons.append(b);
     });
     this.sliders = h("div", { class: "sliders" });
     this.inputs = {};

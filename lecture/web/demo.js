@@ -20,6 +20,7 @@ import { ColorScale } from "./colorscale.js";
 import { Probe } from "./probe.js";
 import { PlotPanes } from "./plotpanes.js";
 import { FramePane } from "./panes.js";
+import { Study } from "./study.js";
 
 const DRAG_MS = 120, DRAG_SIZE = 320;
 
@@ -57,10 +58,17 @@ export class Demo extends EventTarget {
     this.errorBox = h("div", { class: "demo-error", role: "alert" });
     this.render = h("div", { class: "render" }, receiver ? this.still : this.canvas, this.scale.el);
     const c = this.controls;
+    const panes = (this.decl.plots || []).length + (this.decl.compare ? 1 : 0);
+    // the layout (deck.css) sizes the render and the plots from what the slide has
+    this.section.classList.toggle("with-plots", panes > 0);
+    this.section.dataset.panes = panes;
     host.append(h("div", { class: "demo" },
-      h("div", { class: "demo-main" }, this.render,
-        h("div", { class: "demo-controls" }, c.terms, c.sliders, c.presets, c.tools, this.probe.el, this.errorBox)),
+      this.render,
+      h("div", { class: "demo-controls" }, c.terms, c.sliders, this.scale.logRow, c.presets, c.tools, this.errorBox),
       this.plots.el));
+    this.look = Study.look(this);
+    // the pixel readout: at the foot of the slide's text column, next to the render
+    (this.section.querySelector(".side") || host).append(this.probe.el);
     if (this.decl.compare && !receiver) {
       // the same state with the declared changes, beside the plots (e.g. IBL | point lights)
       this.cmp = this.addPane(new FramePane(this, { slot: "compare", set: this.decl.compare.set,
@@ -214,7 +222,7 @@ export class Demo extends EventTarget {
     this.frameHeader = header;
     this.canvas.dataset.seq = header.seq;
     this.canvas.dataset.view = this.value("view");
-    this.scale.draw(header);
+    this.scale.draw(header, this.value("view"));
     const version = this.requestedVersion[header.seq];
     delete this.requestedVersion[header.seq];
     requestAnimationFrame(() => {

@@ -2,7 +2,7 @@
 // page opens on first, the others once its first frame is on screen), routes the transport's
 // replies to demos, starts reveal.js, KaTeX and the speaker-notes plugin in that order.
 //
-// What others plug into: window.__pbrDeck = {demos, transport, url, maths, stats}; a module that
+// What others plug into: window.__pbrDeck = {demos, transport, url, maths, study, stats}; a module that
 // wants a different transport (offline copy, print stills) sets window.__pbrTransport before this
 // module runs (any object with transport.js's interface).
 import { stats } from "./stats.js";
@@ -10,6 +10,8 @@ import { SocketTransport } from "./transport.js";
 import { UrlState } from "./url.js";
 import { Maths } from "./maths.js";
 import { Demo } from "./demo.js";
+import { Study } from "./study.js";
+import "./report.js";
 
 const url = new UrlState();
 const RECEIVER = url.receiver, INITIAL = url.initial;
@@ -17,13 +19,15 @@ const maths = new Maths(stats, INITIAL);
 maths.bind();
 stats.timeline.katex = performance.now();
 
+const study = new Study(url);
+study.prepare();  // before the first layout: no panel flashes in present mode
 const transport = window.__pbrTransport || new SocketTransport(stats);
 const demos = new Map();
 url.bind(demos);
 
 let afterDone = false;
 const deck = {
-  transport, url, stats, maths, demos, receiver: RECEIVER, initial: INITIAL, revealReady: false,
+  transport, url, stats, maths, demos, study, receiver: RECEIVER, initial: INITIAL, revealReady: false,
   // what the first slide does not need waits until its frame is on screen
   afterFirstPaint() {
     if (afterDone) return;
@@ -73,12 +77,13 @@ const initialDemo = demos.get(INITIAL);
 if (initialDemo) initialDemo.shownAt = 0;  // timed from navigation
 
 Reveal.initialize({
-  hash: true, history: false, slideNumber: "c/t", width: 1920, height: 1080, margin: 0.03,
+  hash: true, history: false, slideNumber: "c/t", controls: false, width: 1920, height: 1080, margin: 0,
   minScale: 0.2, maxScale: 2.0, center: false, transition: "fade", transitionSpeed: "fast",
   plugins: [],
 }).then(() => {
   stats.timeline.reveal = performance.now();
   deck.revealReady = true;
+  deck.study.bind();
   if (!initialDemo) deck.afterFirstPaint();
   if (initialDemo && initialDemo.drawnSeq >= 0) {
     // its frame arrived while the deck was being laid out: it is on screen with the slide
@@ -94,7 +99,7 @@ Reveal.initialize({
     if (cur && cur.dataset.demo) buildDemo(cur);
     const d = cur && demos.get(cur.id);
     // first frame is timed from navigation: page load (time origin 0) or the slide change
-    if (d) { if (d.shownAt === undefined) d.shownAt = initial ? 0 : performance.now(); d.update(); }
+    if (d) { if (d.shownAt === undefined) d.shownAt = initial ? 0 : performance.now(); d.update(); Study.place(d); }
     initial = false;
   };
   Reveal.on("slidechanged", show);

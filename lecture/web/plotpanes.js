@@ -119,6 +119,7 @@ export class PlotPanes {
     for (const pin of this.pins.lobe || []) { g.globalAlpha = 0.45; g.drawImage(pin, 0, 0, c.width, c.height); g.globalAlpha = 1; }
     bmp.close();
     st.pick = header.pick;  // in this image's pixels: set once the canvas has its size
+    if (header.text_px) c.dataset.textPx = header.text_px;  // its smallest text, image pixels (report.js)
     st.canvas.dataset.seq = header.seq;
     this.painted("lobe", st.version);
   }

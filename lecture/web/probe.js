@@ -25,9 +25,12 @@ export class Probe {
   show(p) {
     if (!p.on_surface) { this.el.textContent = p.message || "off the ball"; return; }
     const v3 = (a) => a.map((x) => x.toFixed(3)).join(", ");
-    this.el.replaceChildren(h("table", {},
-      ...[["n\u00b7l", fmt(p.NoL)], ["n\u00b7v", fmt(p.NoV)], ["n\u00b7h", fmt(p.NoH)], ["h\u00b7v", fmt(p.HoV)],
-        ["\u03b1", fmt(p.alpha)], ["k", fmt(p.k)], ["D", fmt(p.D)], ["G", fmt(p.G)], ["F", v3(p.F)],
-        ["f_r", v3(p.f_r)], ["L\u2092", v3(p.L_o)]].map(([k, v]) => h("tr", {}, h("th", {}, k), h("td", {}, v)))));
+    // scalars two to a row, then the RGB triples one to a row
+    const pairs = [["n\u00b7l", fmt(p.NoL)], ["n\u00b7v", fmt(p.NoV)], ["n\u00b7h", fmt(p.NoH)], ["h\u00b7v", fmt(p.HoV)],
+      ["\u03b1", fmt(p.alpha)], ["k", fmt(p.k)], ["D", fmt(p.D)], ["G", fmt(p.G)]];
+    const rows = [];
+    for (let i = 0; i < pairs.length; i += 2) rows.push(h("tr", {}, ...pairs.slice(i, i + 2).flatMap(([k, v]) => [h("th", {}, k), h("td", {}, v)])));
+    for (const [k, v] of [["F", v3(p.F)], ["f\u1d63", v3(p.f_r)], ["L\u2092", v3(p.L_o)]]) rows.push(h("tr", {}, h("th", {}, k), h("td", { colspan: 3 }, v)));
+    this.el.replaceChildren(h("table", {}, ...rows));
   }
 }

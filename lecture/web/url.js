@@ -35,6 +35,13 @@ export class UrlState {
     }
     return { params, errors };
   }
+  // ?mode=present (study.js); null removes it
+  setMode(mode) {
+    const q = new URLSearchParams(location.search);
+    if (mode) q.set("mode", mode); else q.delete("mode");
+    const s = q.toString();
+    history.replaceState(null, "", location.pathname + (s ? "?" + s : "") + location.hash);
+  }
   schedule() { clearTimeout(this.timer); this.timer = setTimeout(() => this.write(), 250); }
   write() {
     const q = new URLSearchParams(location.search);

@@ -1,0 +1,132 @@
+// report.js: owns the page's report on itself, for tests and for a lecturer checking a projector:
+//   window.__pbrTextReport(root?)   the smallest text on screen in the current slide (or root):
+//     {min_px, text, where, items: n}. Every visible text node counts at its font size times the
+//     on-screen scale of the slide; inside a KaTeX formula the formula's base size counts (its
+//     sub- and superscripts are smaller by design: TeX's script sizes). Canvas text counts too:
+//     a canvas that draws text says the smallest font it used, in its own pixels, in
+//     canvas.dataset.minTextPx (plot.js: on-screen px) or, for an image with text in it (the lobe,
+//     from its reply's text_px), canvas.dataset.textPx in image pixels, scaled here by the canvas's
+//     on-screen size over its pixel size.
+//   window.__pbrLayoutReport(root?)  what is wrong with the layout of the current slide:
+//     {overflow: [...], clipped: [...], overlaps: [...]} (each a short description): text outside
+//     the slide, text clipped by a box that hides overflow, a control over a render or a plot.
+const SKIP = "aside.notes, script, style, .katex-mathml";
+
+function slideScale() {
+  const slides = document.querySelector(".reveal .slides");
+  const r = slides.getBoundingClientRect();
+  return slides.offsetWidth ? r.width / slides.offsetWidth : 1;
+}
+// the on-screen scale of an element: its box on screen over its layout box (reveal.js transforms or
+// zooms the slide; a plot library may lay text outside it)
+function scaleOf(el, fallback) {
+  for (let a = el; a; a = a.parentElement) {
+    if (a.offsetWidth > 0 && getComputedStyle(a).display !== "inline") {
+      const r = a.getBoundingClientRect();
+      return r.width > 0 ? r.width / a.offsetWidth : fallback;
+    }
+  }
+  return fallback;
+}
+const visible = (el) => el.checkVisibility ? el.checkVisibility({ checkVisibilityCSS: true }) && el.getClientRects().length > 0
+  : el.getClientRects().length > 0;
+
+function* textNodes(root) {
+  const walker = document.createTreeWalker(root, NodeFilter.SHOW_TEXT);
+  for (let n = walker.nextNode(); n; n = walker.nextNode()) {
+    if (!n.nodeValue.trim()) continue;
+    const el = n.parentElement;
+    if (!el || el.closest(SKIP) || !visible(el)) continue;
+    yield [n, el];
+  }
+}
+const describe = (el) => {
+  const id = el.closest("section") ? el.closest("section").id : "";
+  let s = el.tagName.toLowerCase();
+  if (el.className && typeof el.className === "string") s += "." + el.className.trim().split(/\s+/).join(".");
+  return `${id}: ${s}`;
+};
+
+export function textReport(root = Reveal.getCurrentSlide()) {
+  const scale = slideScale();
+  let best = { min_px: Infinity, text: "", where: "", items: 0 };
+  const consider = (px, text, where) => {
+    best.items++;
+    if (px < best.min_px) best = { ...best, min_px: px, text: text.trim().slice(0, 40), where };
+  };
+  for (const [n, el] of textNodes(root)) {
+    const base = el.closest(".katex") || el;
+    consider(parseFloat(getComputedStyle(base).fontSize) * scaleOf(base, scale), n.nodeValue, describe(base));
+  }
+  for (const sel of root.querySelectorAll("select")) if (visible(sel)) consider(parseFloat(getComputedStyle(sel).fontSize) * scale, sel.value, describe(sel));
+  // canvas text: plot.js writes data-min-text-px (on-screen px of the smallest text it drew);
+  // an image with text in it (the 3D lobe) carries data-text-px (its smallest text, image pixels)
+  for (const c of root.querySelectorAll("canvas[data-min-text-px]")) {
+    if (visible(c)) consider(Number(c.dataset.minTextPx), "canvas text", describe(c));
+  }
+  for (const c of root.querySelectorAll("canvas[data-text-px]")) {
+    if (!visible(c) || !c.width) continue;
+    const r = c.getBoundingClientRect();
+    consider(Number(c.dataset.textPx) * (r.width / c.width), `canvas text (${c.dataset.textPx} px of ${c.width})`, describe(c));
+  }
+  return best;
+}
+
+// a glyph box may stand a little beyond its line box (ascenders of a heading): up to a fifth of the font
+const inside = (a, b, tol = 1.5) => a.left >= b.left - tol && a.right <= b.right + tol && a.top >= b.top - tol && a.bottom <= b.bottom + tol;
+const overlap = (a, b) => Math.max(0, Math.min(a.right, b.right) - Math.max(a.left, b.left)) * Math.max(0, Math.min(a.bottom, b.bottom) - Math.max(a.top, b.top));
+
+export function layoutReport(root = Reveal.getCurrentSlide()) {
+  const out = { overflow: [], clipped: [], overlaps: [] };
+  const slide = document.querySelector(".reveal .slides").getBoundingClientRect();
+  const view = { left: 0, top: 0, right: innerWidth, bottom: innerHeight };
+  const clips = new Map();  // element -> does it clip its content?
+  const clipsContent = (el) => {
+    if (!clips.has(el)) {
+      const cs = getComputedStyle(el);
+      clips.set(el, cs.overflowX !== "visible" || cs.overflowY !== "visible" || /paint|strict|content/.test(cs.contain));
+    }
+    return clips.get(el);
+  };
+  for (const [n, el] of textNodes(root)) {
+    const range = document.createRange();
+    range.selectNodeContents(n);
+    for (const r0 of range.getClientRects()) {
+      if (r0.width < 0.5 || r0.height < 0.5) continue;
+      const t = Math.min(0.2 * r0.height, 6);  // glyph boxes (ascenders, KaTeX struts) beyond the line box
+      const r = { left: r0.left + t, right: r0.right - t, top: r0.top + t, bottom: r0.bottom - t };
+      if (!inside(r, slide) || !inside(r, view)) { out.overflow.push(`${describe(el)} "${n.nodeValue.trim().slice(0, 30)}" outside the slide`); break; }
+      let clipped = false;
+      for (let a = el; a && a !== root.parentElement; a = a.parentElement) {
+        if (a !== el && clipsContent(a) && !inside(r, a.getBoundingClientRect())) {
+          out.clipped.push(`${describe(el)} "${n.nodeValue.trim().slice(0, 30)}" clipped by ${describe(a)}`); clipped = true; break;
+        }
+      }
+      if (clipped) break;
+    }
+  }
+  // a box that hides overflow and has more content than room
+  for (const el of root.querySelectorAll(".slide-text, .katex-display, .control, .probe, figcaption, .demo-controls, .look")) {
+    if (!visible(el) || !clipsContent(el)) continue;
+    if (el.scrollWidth > el.clientWidth + 2 || el.scrollHeight > el.clientHeight + 2) out.clipped.push(`${describe(el)} content larger than its box`);
+  }
+  const images = [...root.querySelectorAll("canvas.frame, img.frame, canvas.plot")].filter(visible);
+  const controls = [...root.querySelectorAll("button, input, select, label, output, .control, .terms, .presets, .tools, .probe, .look, .scale-labels span, figcaption"),
+    ...document.querySelectorAll(".reveal > .controls, .reveal > .slide-number")].filter(visible);
+  for (const c of controls) {
+    const rc = c.getBoundingClientRect();
+    for (const img of images) {
+      if (img.contains(c) || c.contains(img)) continue;
+      const a = overlap(rc, img.getBoundingClientRect());
+      if (a > 2) out.overlaps.push(`${describe(c)} over ${describe(img)} (${Math.round(a)} px\u00b2)`);
+    }
+  }
+  for (let i = 0; i < images.length; i++) for (let j = i + 1; j < images.length; j++) {
+    const a = overlap(images[i].getBoundingClientRect(), images[j].getBoundingClientRect());
+    if (a > 2) out.overlaps.push(`${describe(images[i])} over ${describe(images[j])}`);
+  }
+  return out;
+}
+
+window.__pbrTextReport = textReport;
+window.__pbrLayoutReport = layoutReport;
