@@ -92,7 +92,7 @@ def create_app(render_workers: int | None = None, warm: bool = True, classroom=N
         if not (NODE_MODULES / "reveal.js" / "dist").is_dir():
             return HTMLResponse("<h1>Front-end libraries missing</h1><p>Run <code>make serve</code> "
                                 "(it runs <code>npm ci</code>).</p>", status_code=500)
-        return HTMLResponse(render_page())
+        return HTMLResponse(render_page(classroom=classroom is not None))
 
     @app.get("/api/deck")
     async def deck():
@@ -366,7 +366,7 @@ def _lobe_options(o, P) -> dict:
 
 
 # -- the page --------------------------------------------------------------------------------------
-def render_page() -> str:
+def render_page(classroom: bool = False) -> str:
     slides = load_deck(SLIDES_DIR)
     sections = []
     for s in slides:
@@ -379,7 +379,8 @@ def render_page() -> str:
         sections.append(f'<section{attrs}>{body}<aside class="notes">{s.notes_html}</aside></section>')
     demo_ids = json.dumps([s.id for s in slides if s.demo is not None])
     return PAGE.replace("{version}", __version__).replace("{demo_ids}", demo_ids).replace(
-        "{boot}", BOOT).replace("{sections}", "\n".join(sections)).replace("{modulepreload}", MODULEPRELOAD)
+        "{boot}", (PRESENTER_BOOT if classroom else "") + BOOT).replace(
+        "{classroom}", CLASSROOM_SCRIPTS if classroom else "").replace("{sections}", "\n".join(sections)).replace("{modulepreload}", MODULEPRELOAD)
 
 
 # the page's ES modules (lecture/web/*.js but plot.js, a classic script) are fetched at once, not
@@ -408,7 +409,22 @@ PAGE = """<!doctype html>
 <script src="/vendor/reveal.js/reveal.js"></script>
 <script src="/static/plot.js"></script>
 <script type="module" src="/static/main.js"></script>
-</body></html>
+{classroom}</body></html>
+"""
+
+
+# Classroom mode only (lecture/classroom.py, lecture/web/classroom.js). reveal.js's responsive scroll
+# view, entered below 435 px, is kept off: leaving it rebuilds the slides from HTML, which would drop
+# every live demo; classroom.js lays out phones itself.
+CLASSROOM_SCRIPTS = """<script>Reveal.configure({scrollActivationWidth: null});</script>
+<script type="module" src="/static/classroom.js"></script>
+"""
+# a presenter link's token (#presenter=TOKEN, a fragment: never sent to a server) goes to this tab's
+# sessionStorage and out of the URL before anything reads it
+PRESENTER_BOOT = """(() => {
+  const m = location.hash.match(/^#presenter=([A-Za-z0-9_-]+)/);
+  if (m) { sessionStorage.setItem("pbrPresenterToken", m[1]); history.replaceState(null, "", location.pathname + location.search + "#/"); }
+})();
 """
 
 
