@@ -170,7 +170,7 @@ PARAMS: dict[str, Param] = {p.name: p for p in [
     _p("light_distance", "float", 5.0, label="Light distance", min=1.5, max=20.0, step=0.1, unit="radii",
        help="Distance of the point light from the centre of the ball, in ball radii."),
     _p("light_intensity", "float", 60.0, label="Light intensity", min=0.0, max=500.0, step=1.0,
-       help="Radiant intensity I; the radiance arriving at p is I / |p - position|^2, as the deck writes it."),
+       help="Radiant intensity I (W/sr); I / |p - position|^2 is the irradiance at p on a surface facing the light (the deck calls it L_i), not a radiance."),
     _p("fill_theta", "float", 70.0, label="Fill light angle", min=0.0, max=180.0, step=1.0, unit="deg",
        help="Second point light: angle from the view direction."),
     _p("fill_phi", "float", -150.0, label="Fill light azimuth", min=-180.0, max=180.0, step=1.0, unit="deg",

@@ -25,6 +25,7 @@ NORMAL_MAPS = ("bricks", "bumps", "noise")
 COURSES, BRICKS_PER_COURSE = 4, 2
 MORTAR = 0.035   # mortar half-width as a fraction of a course's height
 BEVEL = 0.06     # width of the rounded brick edge, fraction of a course's height
+IRON_F0 = (0.56, 0.57, 0.58)  # linear F0 of iron, the anchor plates' albedo
 BUMP_DEPTH = {"bricks": 0.04, "bumps": 0.7, "noise": 0.05}  # height 1.0 in tile widths: sets the slopes
 
 
@@ -91,7 +92,10 @@ def _material(size: int):
     brick_rgb = np.array([0.50, 0.16, 0.09]) * (0.75 + 0.5 * rand)[..., None] \
         * (0.85 + 0.3 * noise)[..., None] * (0.9 + 0.2 * grain)[..., None]
     mortar_rgb = np.array([0.55, 0.53, 0.50]) * (0.85 + 0.3 * grain)[..., None]
-    iron_rgb = np.array([0.36, 0.35, 0.33]) * (0.9 + 0.2 * grain)[..., None]
+    # The anchors are bare iron, metalness 1, so their albedo is iron's F0: (0.56, 0.57, 0.58)
+    # (Hoffman 2010, Table 1; slides/200), +-10 % of grain, never in the 0.2-0.4 "no man's land"
+    # between dielectrics and metals (lecture.materials.NO_MANS_LAND).
+    iron_rgb = np.array(IRON_F0) * (0.9 + 0.2 * grain)[..., None]
     albedo = np.where(mortar[..., None], mortar_rgb, brick_rgb)
     albedo = np.where(plate[..., None], iron_rgb, albedo)
     rough = np.where(mortar, 0.95, 0.75 + 0.15 * noise)

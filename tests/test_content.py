@@ -176,7 +176,7 @@ def test_every_demo_validates():
 
 def test_term_slides_show_their_term_and_plot():
     expect = {"ggx": ("D", "curve_D"), "schlick-ggx": ("G1_l", "curve_G"), "smith": ("G", "curve_G"),
-              "fresnel": ("F", "curve_F"), "cook-torrance-specular": ("specular", "lobe"),
+              "cook-torrance-specular": ("specular", "lobe"),
               "energy-conservation": ("full", "albedo")}
     for sid, (view, plot) in expect.items():
         d = BY_ID[sid].demo
@@ -239,7 +239,7 @@ def test_the_roughness_one_answer_is_what_the_code_computes():
     assert np.allclose(spec, F / (np.pi * (1 + NoV) * (1 + NoL))[..., None])
     s = BY_ID["microfacet-consequences"]
     d = s.demo
-    assert d.views[:2] == ["specular", "D"] and d.params["roughness"].default == 1.0
+    assert d.views[0] == "full" and {"specular", "D"} <= set(d.views) and d.params["roughness"].default == 1.0
     assert d.fixed["metalness"] == 1.0, "the deck renders only microfacet reflection: no diffuse"
     assert "k = (1 + 1)^2 / 8 = 1/2" in s.notes and "F / (pi (1 + n.v)(1 + n.l))" in s.notes
 
@@ -271,11 +271,39 @@ def _encode(x):
     return np.asarray(colour.cctf_encoding(np.asarray(x, float), function="sRGB"))
 
 
+def _colour_name(linear, deck_name):
+    """The swatch's name from its CIE lightness L* (colour-science): the bands the slide's notes give.
+    Chromatic rows (copper, gold) keep the deck's hue name."""
+    import colour
+    rgb = np.asarray(linear, float)
+    if np.ptp(rgb) > 0.05:
+        return deck_name
+    L = float(colour.lightness(100 * colour.RGB_to_XYZ(rgb, "sRGB")[1]))
+    for top, name in ((10, "Black"), (40, "Dark grey"), (60, "Mid grey"), (90, "Light grey")):
+        if L < top:
+            return name
+    return "White"
+
+
+def test_f0_colour_names_are_the_lightness_of_the_values():
+    """0.45 (Diamond) is mid grey, not the deck's "White"; 0.31 is dark grey, not "Light Gray"."""
+    assert _colour_name((0.17,) * 3, "White") == "Mid grey"
+    assert _colour_name((0.08,) * 3, "Light Gray") == "Dark grey"
+    assert _colour_name((0.18,) * 3, "") == "Mid grey"  # middle grey, L* = 50
+    notes = _text(BY_ID["f0-table"])
+    for name, lin, srgb, deck in DECK_F0:
+        if _colour_name(lin, deck).lower() != deck.lower().replace("gray", "grey"):
+            import colour
+            L = colour.lightness(100 * colour.RGB_to_XYZ(np.asarray(lin, float), "sRGB")[1])
+            assert f'{name} "{deck}"' in notes and f"L* {L:.0f}" in notes, (name, deck)
+
+
 def test_f0_table_is_the_decks_with_srgb_computed_by_colour_science():
     import colour
     s = BY_ID["f0-table"]
     head, rows = _table_rows(s.body)
-    assert [h.lower() for h in head] == ["material", "$f_0$ (linear)", "srgb (computed)", "srgb (deck)", "colour"]
+    assert [h.lower() for h in head] == ["material", "$f_0$ (linear)", "srgb (computed)", "srgb (deck)",
+                                         "colour ($l^*$)"]
     assert [r[0] for r in rows] == [d[0] for d in DECK_F0]
     mismatches = []
     for row, (name, lin, printed, colour_name) in zip(rows, DECK_F0):
@@ -284,7 +312,9 @@ def test_f0_table_is_the_decks_with_srgb_computed_by_colour_science():
         deck = _numbers(row[3])
         assert linear == list(lin), name
         assert [v for v, _ in deck] == list(printed), name
-        assert row[4] == colour_name, name
+        shown, bold_name = row[4].strip("*"), row[4].startswith("**")
+        assert shown == _colour_name(lin, colour_name), (name, shown)
+        assert bold_name == (shown.lower() != colour_name.lower().replace("gray", "grey")), name
         exact = _encode(lin)
         assert np.allclose(exact, colour.models.eotf_inverse_sRGB(np.array(lin)))
         assert np.all(np.abs(np.array(computed) - exact) <= 0.005 + 1e-9), (name, computed, exact.round(4))
@@ -330,8 +360,9 @@ def test_each_f0_row_applies_its_material_in_the_demo():
 
 def test_fresnel_notes_compute_f0_from_the_index_of_refraction():
     s = BY_ID["fresnel"]
-    assert r"F_0 = \left(\frac{n-1}{n+1}\right)^2" in s.body
-    claims = re.findall(r"n = (\d\.\d+) → (\d\.\d+)", s.notes)
+    # eta, the refractive index: n is the lecture's normal
+    assert r"F_0 = \left(\frac{\eta-1}{\eta+1}\right)^2" in s.body and "frac{n-1}" not in s.body
+    claims = re.findall(r"eta = (\d\.\d+) → (\d\.\d+)", s.notes)
     assert len(claims) >= 3
     for n, f0 in claims:
         n = float(n)
@@ -433,3 +464,162 @@ def test_bad_demo_declarations_name_the_file_and_field(tmp_path, demo, words):
     with pytest.raises(SlideError) as e:
         load_deck(tmp_path)
     assert "010-x.md" in str(e.value) and words in str(e.value), str(e.value)
+
+
+# -- every number a slide states, against the code that computes it (issue 11) -------------------
+def _render(sid, **over):
+    """The numpy mirror's render of a slide's demo at its declared defaults (the first frame)."""
+    from lecture import scene
+    P = BY_ID[sid].demo.validate(over)
+    value, cov = scene.render_sphere(P, 64)
+    return P, value, cov
+
+
+def test_microfacet_demo_opens_with_a_highlight_that_reads():
+    """030: the mirror facets' highlight, not the diffuse, is what the first frame shows."""
+    from lecture import display
+    P, full, cov = _render("microfacet-model")
+    _, diffuse, _ = _render("microfacet-model", view="diffuse")
+    lit = cov > 0.99
+    L_full, L_diff = display.luminance(full)[lit], display.luminance(diffuse)[lit]
+    assert L_full.max() > 8 * np.median(L_full), "the highlight must stand out of the ball"
+    assert L_diff.max() * np.pi < 0.1, "a dark plastic: the diffuse albedo stays below 0.1"
+    text = _text(BY_ID["microfacet-model"])
+    assert "Lambertian microfacets" not in text or "instead" not in BY_ID["microfacet-model"].body
+    assert "Oren and Nayar 1994" in text and "do not replace the mirror facets" in text
+
+
+def test_roughness_one_lights_the_whole_ball_in_the_first_frame():
+    """040 opens on L_o with the light behind the eye: every visible pixel is lit (n.l > 0)."""
+    s = BY_ID["microfacet-consequences"]
+    P, Lo, cov = _render("microfacet-consequences")
+    assert P["view"] == "full" and P["light_theta"] == 0 and P["roughness"] == 1.0
+    from lecture import scene
+    n, _ = scene.sphere_pixels(64)
+    # the light is 5 radii away, not at infinity: its horizon is at n.z = 1/5, short of the rim
+    inside = (cov > 0.99) & (n[..., 2] > 0.25)
+    assert np.all(Lo[inside].sum(-1) > 0), "at roughness 1 the whole ball is lit"
+    _, sharp, _ = _render("microfacet-consequences", roughness=0.1)
+    dark = sharp[inside].sum(-1) < 0.01 * sharp[inside].sum(-1).max()
+    assert dark.mean() > 0.5, "at roughness 0.1 the lit area has collapsed into a highlight"
+    # GGX is positive for any h at any alpha > 0: facets along h exist at every roughness
+    mu = np.linspace(0.0, 1.0, 50)
+    for r in (0.1, 0.5, 1.0):
+        assert np.all(brdf.D_GGX(mu, 1 - mu * mu, brdf.alphaFromRoughness(r)) > 0)
+    text = _text(s)
+    assert "positive for every h at any alpha > 0" in text
+    assert "has no n.l factor" in text and "G1(n.l)" in text
+
+
+def test_metallicity_says_what_scatters_and_how_strong():
+    s = BY_ID["metallicity"]
+    text = _text(s)
+    assert "pigments or particles" in s.body and "clear glass and water" in s.body
+    help_ = s.demo.params["metalness"].help
+    assert "0.04" in help_ and "0.5" in help_, help_
+
+
+def test_texture_iron_has_irons_f0_not_no_mans_land():
+    """070, lecture/textures.py: the metal texels' albedo is iron's F0 (0.56, 0.57, 0.58), none of
+    it in Hoffman's 20-40 % band between dielectrics and metals."""
+    from lecture import textures
+    albedo = textures.generate("albedo", 128)
+    metal = textures.generate("metalness", 128)[..., 0] > 0.5
+    assert metal.any()
+    iron = albedo[metal]
+    assert np.allclose(iron.mean(0), textures.IRON_F0, atol=0.01), iron.mean(0)
+    assert iron.min() >= 0.5, iron.min()
+    assert "no man's land" in _text(BY_ID["inputs"]) and "0.56, 0.57, 0.58" in _text(BY_ID["inputs"])
+
+
+def test_reflectance_equation_help_has_no_integral_for_one_light():
+    help_ = BY_ID["reflectance-equation"].demo.params["roughness"].help
+    assert "integral stays" not in help_ and "no integral left" in help_
+
+
+def test_point_light_numbers_are_the_codes():
+    """130: twice the distance, a quarter at the centre and (4/9)^2 = 0.20 on the near side; the
+    table's values are lecture.scene.evalLight's L_i."""
+    from lecture import scene
+    s = BY_ID["point-lights"]
+    P = s.demo.defaults()
+    I = P["light_intensity"]
+    head, rows = _table_rows(s.body)
+    ds = [float(c) for c in head[1:]]
+    centre, near = (r[1:] for r in rows)
+    assert f"I = {I:g}" in rows[0][0]
+    same = lambda x, cell: round(x, len(cell.split(".")[1]) if "." in cell else 0) == float(cell)  # noqa: E731
+    for d, c, nr in zip(ds, centre, near):
+        lpos = scene.lightPosition(P["light_theta"], P["light_phi"], d)
+        Li_c = scene.evalLight(np.array([[0.0, 0, 1]]), scene.VIEW_DIR, np.zeros((1, 3)), lpos, I, P).Li[0, 0]
+        p = lpos / d  # the point of the ball facing the light
+        Li_n = scene.evalLight(p[None], scene.VIEW_DIR, p[None], lpos, I, P).Li[0, 0]
+        assert same(Li_c, c) and same(Li_n, nr), (d, Li_c, c, Li_n, nr)
+    assert round((4 / 9) ** 2, 2) == 0.20 and "(4/9)^2 = 0.20" in _text(s)
+    assert "a little more on the near side" not in _text(s)
+    # the demo shows L_o linearly: a numeric scale with a fixed top, beside twice the distance
+    assert P["display"] in ("false", "grey") and P["scale_max"] > 0
+    assert s.demo.compare["set"]["light_distance"] == 2 * P["light_distance"]
+    from lecture import display
+    _, near_lo, cov = _render("point-lights")
+    _, far_lo, _ = _render("point-lights", light_distance=10)
+    top = display.luminance(near_lo).max()
+    assert 0.5 * P["scale_max"] < top <= P["scale_max"], "the fixed scale must fit the first frame"
+    assert 0.18 < display.luminance(far_lo).max() / top < 0.26
+
+
+def test_light_intensity_help_says_irradiance():
+    assert "irradiance" in PARAMS["light_intensity"].help
+    assert "the radiance arriving" not in PARAMS["light_intensity"].help
+
+
+def test_specular_notes_call_d_a_density():
+    text = _text(BY_ID["cook-torrance-specular"])
+    assert "fraction oriented exactly" not in text and "density" in text and "1/sr" in text
+    # the peak the notes quote, and D's normalisation: the integral of D (n.h) over the hemisphere is 1
+    alpha = 0.3
+    assert np.isclose(brdf.D_GGX(1.0, 0.0, alpha), 1 / (np.pi * alpha ** 2))
+    t = np.linspace(0, np.pi / 2, 20001)
+    mu = np.cos(t)
+    integral = np.trapezoid(brdf.D_GGX(mu, 1 - mu * mu, alpha) * mu * np.sin(t), t) * 2 * np.pi
+    assert abs(integral - 1) < 1e-3
+
+
+def test_fresnel_demo_shows_f_change_across_the_ball():
+    """190 opens under the environment: the split sum's F0 A + B is F0 at the centre and rises
+    towards 1 at the rim (Fresnel per n.v); with one point light F(h.v) is nearly flat."""
+    from lecture import ibl
+    s = BY_ID["fresnel"]
+    P = s.demo.defaults()
+    assert P["view"] == "full" and P["lighting"] != "point" and "F" in s.demo.views
+    lut = ibl.brdf_lut(32, 256)
+    F0 = P["f0_dielectric"]
+    A, B = ibl.lut_lookup(lut, np.array([1.0, 0.05]), np.full(2, P["roughness"])).T
+    centre, rim = F0 * A + B
+    assert centre < 0.06 and rim > 5 * centre, (centre, rim)
+    text = _text(s)
+    assert "$G$ hides much of the grazing" in s.body and "eta" in text
+
+
+def test_diffuse_view_says_it_is_the_brdf_value():
+    from lecture import scene
+    s = BY_ID["together-diffuse"]
+    assert "BRDF's value" in s.body
+    P = s.demo.validate({"view": "diffuse", "light_theta": 120})
+    value, cov = scene.render_sphere(P, 32)
+    n, _ = scene.sphere_pixels(32)
+    unlit = (cov > 0.99) & (n @ (scene.keyLight(P) / P["light_distance"]) < -0.2)
+    assert unlit.any() and np.all(value[unlit].sum(-1) > 0), "the BRDF value is not zero where n.l <= 0"
+
+
+def test_tonemap_help_is_the_right_way_round():
+    d = BY_ID["tonemap"].demo
+    assert "inverse of the display's curve" in d.params["encoding"].help
+    assert "yellow" in d.params["tonemap"].help
+    assert "display's own curve" not in d.params["encoding"].help
+
+
+def test_half_picture_has_one_highlight():
+    d = BY_ID["half-picture"].demo
+    assert d.defaults()["fill_intensity"] == 0
+    assert "two highlights" not in d.params["lighting"].help and "one highlight" in d.params["lighting"].help
