@@ -62,6 +62,32 @@ def G_Smith(NoV, NoL, k):
     return G1_SchlickGGX(NoV, k) * G1_SchlickGGX(NoL, k)
 
 
+def SmithGGX_root(NoX, alpha):
+    """sqrt(alpha^2 + (1 - alpha^2)(n.x)^2) = (2 Lambda + 1)(n.x) (Heitz 2014)."""
+    NoX, alpha = _a(NoX), _a(alpha)
+    a2 = alpha * alpha
+    return np.sqrt(a2 + (1.0 - a2) * NoX * NoX)
+
+
+def G1_SmithGGX(NoX, alpha):
+    """Heitz 2014: the exact Smith G1 = 1 / (1 + Lambda) of GGX."""
+    x = np.maximum(_a(NoX), 0.0)
+    return 2.0 * x / (x + SmithGGX_root(x, alpha))
+
+
+def G_SmithGGXSeparable(NoV, NoL, alpha):
+    """Heitz 2014: separable G1(v) G1(l) with the exact G1."""
+    return G1_SmithGGX(NoV, alpha) * G1_SmithGGX(NoL, alpha)
+
+
+def G_SmithGGXCorrelated(NoV, NoL, alpha):
+    """Heitz 2014: height-correlated 1 / (1 + Lambda(v) + Lambda(l)); Filament's
+    V_SmithGGXCorrelated is this G / (4 (n.v)(n.l))."""
+    v, l = np.maximum(_a(NoV), 0.0), np.maximum(_a(NoL), 0.0)
+    d = l * SmithGGX_root(v, alpha) + v * SmithGGX_root(l, alpha)
+    return np.where(d > 0.0, 2.0 * v * l / np.where(d > 0.0, d, 1.0), 0.0)
+
+
 def F_Schlick(HoV, F0):
     """Schlick 1994. HoV has shape S, F0 has shape (3,) or S + (3,)."""
     m = 1.0 - np.clip(_a(HoV), 0.0, 1.0)
@@ -89,8 +115,30 @@ def Specular_CookTorrance(D, F, G, NoV, NoL):
 
 
 def kd_Metalness(F, metalness):
-    """kd = (1 - F)(1 - metalness)."""
+    """kd = (1 - F)(1 - metalness): LearnOpenGL's heuristic (F(h.v) is one facet's, not the light's)."""
     return (1.0 - _a(F)) * (1.0 - _a(metalness))
+
+
+def kd_None(metalness):
+    """Karis 2013 (UE4): no coupling, k_d = 1 - metalness (shape S + (1,), broadcasts to colour)."""
+    return (1.0 - _a(metalness))[..., None] * np.ones(3)
+
+
+def SpecularAlbedo(F0, AB):
+    """E = F0 A + B: the specular lobe's directional albedo from the DFG table's (A, B)."""
+    AB = _a(AB)
+    return _a(F0) * AB[..., 0:1] + AB[..., 1:2]
+
+
+def kd_AlbedoScaled(E_l, E_v, E_avg, metalness):
+    """Kelemen and Szirmay-Kalos 2001; Kulla and Conty 2017: (1 - E(l))(1 - E(v)) / (1 - E_avg)."""
+    m = _a(metalness)
+    return (1.0 - _a(E_l)) * (1.0 - _a(E_v)) / np.maximum(1.0 - _a(E_avg), 1e-6) * (1.0 - m)[..., None]
+
+
+def EnergyCompensation(F0, Ess):
+    """Kulla and Conty 2017; Fdez-Aguera 2019; Filament's 1 + F0 (1 / E_ss - 1)."""
+    return 1.0 + _a(F0) * (1.0 / np.maximum(_a(Ess), 1e-4) - 1.0)[..., None]
 
 
 def BRDF_CookTorrance(kd, albedo, specular):

@@ -249,12 +249,39 @@ def brdf_lut(size: int = LUT_SIZE, samples: int = LUT_SAMPLES) -> np.ndarray:
     """The split sum's second factor: (size, size, 2) float32, rows = roughness 0..1, columns =
     n.v 0..1, channels (A, B) with  integral f_spec (n.l) dl = F0 A + B  for Schlick's F, GGX D
     and Smith-Schlick G with k = alpha / 2 (brdf.k_IBL). Importance sampled through D (Karis 2013):
-    the estimator f (n.l) / pdf reduces to G (v.h) / ((n.h)(n.v))."""
-    return _brdf_lut(size, samples).copy()
+    the estimator f (n.l) / pdf reduces to G (v.h) / ((n.h)(n.v)). :func:`dfg_table` gives the
+    same table for any G."""
+    return dfg_table("schlick_ggx", "ibl", True, size, samples).copy()
 
 
-@lru_cache(maxsize=8)
-def _brdf_lut(size: int, samples: int) -> np.ndarray:
+G_MODELS = ("schlick_ggx", "smith_separable", "smith_correlated")
+
+
+def table_key(g_model: str, k_mode: str, alpha_remap: bool) -> tuple:
+    """The (g_model, k_mode, alpha_remap) that determine a DFG table, the others dropped: exact
+    Smith has no k; k = alpha / 2 does not depend on the remap (rows are sqrt(alpha)); only
+    Schlick with the point lights' k = (roughness + 1)^2 / 8 depends on both."""
+    if g_model not in G_MODELS:
+        raise IBLError(f"g_model={g_model!r} is not known: allowed {', '.join(G_MODELS)}")
+    if g_model != "schlick_ggx":
+        return (g_model, None, None)
+    if k_mode == "ibl":
+        return (g_model, "ibl", None)
+    return (g_model, "direct", bool(alpha_remap))
+
+
+def dfg_table(g_model: str = "schlick_ggx", k_mode: str = "ibl", alpha_remap: bool = True,
+              size: int = LUT_SIZE, samples: int = LUT_SAMPLES) -> np.ndarray:
+    """(A, B)(n.v, roughness) of :func:`brdf_lut` for the G of g_model (scene.geometryTerms; for
+    Schlick-GGX, k of k_mode), computed once per distinct table (read-only, cached). A + B is
+    E_ss, the single-scattering albedo with F = 1 (Filament's DFG); rows are sqrt(alpha), so the
+    point lights' k = (roughness + 1)^2 / 8 reads roughness = row (remap) or row^2 (no remap)."""
+    return _dfg_table(*table_key(g_model, k_mode, alpha_remap), size, samples)
+
+
+@lru_cache(maxsize=16)
+def _dfg_table(g_model, k_mode, alpha_remap, size: int, samples: int) -> np.ndarray:
+    from .scene import geometryTerms
     nv, rough = lut_coordinates(size)
     xi = hammersley(samples)
     out = np.zeros((size, size, 2))
@@ -262,26 +289,75 @@ def _brdf_lut(size: int, samples: int) -> np.ndarray:
     V = np.stack([np.sqrt(1 - nv ** 2), np.zeros_like(nv), nv], -1)     # (C, 3)
     for r_i, r in enumerate(rough):
         alpha = float(brdf.alphaFromRoughness(r, True))
+        slider = r if alpha_remap in (None, True) else r * r  # the roughness whose alpha is r^2
+        k = brdf.k_Direct(slider) if k_mode == "direct" else brdf.k_IBL(alpha)
         H = importance_sample_GGX(xi, alpha)                            # (S, 3)
         VoH = V @ H.T                                                   # (C, S)
         L = 2 * VoH[..., None] * H[None] - V[:, None]                   # (C, S, 3)
         NoL = L[..., 2]
         NoH = H[None, :, 2]
-        G = brdf.G_Smith(NoV[0], NoL, brdf.k_IBL(alpha))
+        G = geometryTerms(g_model, NoV[0], NoL, alpha, k)[2]
         lit = (NoL > 0) & (VoH > 0)
         Gv = np.where(lit, G * VoH / (NoH * NoV[0]), 0.0)
         Fc = (1 - np.clip(VoH, 0, 1)) ** 5
         out[r_i, :, 0] = ((1 - Fc) * Gv).mean(-1)
         out[r_i, :, 1] = (Fc * Gv).mean(-1)
-    return out.astype(np.float32)
+    out = out.astype(np.float32)
+    out.setflags(write=False)
+    return out
+
+
+def dfg_average(table) -> np.ndarray:
+    """(size, 4) float32 per roughness row: 2 int X(mu) mu dmu for X = A, B, A c, B c with
+    c = 1 / E_ss - 1, the columns' values joined linearly (as the bilinear lookup joins them) and
+    integrated exactly. Then E_avg = 2 int E mu dmu = F0 avg(A) + avg(B) and, with the energy
+    compensation's factor 1 + F0 c, E_avg = F0 avg(A) + avg(B) + F0^2 avg(A c) + F0 avg(B c)."""
+    return _dfg_average(table).copy()
+
+
+def _dfg_average(table) -> np.ndarray:
+    t = np.asarray(table, float)
+    size = t.shape[1]
+    A, B = t[..., 0], t[..., 1]
+    c = 1.0 / np.maximum(A + B, 1e-4) - 1.0
+    X = np.stack([A, B, A * c, B * c], -1)                              # (R, C, 4)
+    x = np.linspace(0.0, 1.0, size)
+    x0, x1 = x[:-1, None], x[1:, None]
+    # int over [x0, x1] of the linear interpolant f times mu: h (f0 (2 x0 + x1) + f1 (x0 + 2 x1)) / 6
+    seg = (x1 - x0) * (X[:, :-1] * (2 * x0 + x1) + X[:, 1:] * (x0 + 2 * x1)) / 6.0
+    return (2.0 * seg.sum(axis=1)).astype(np.float32)
+
+
+def dfg_tables(g_model: str, k_mode: str, alpha_remap: bool, size: int = LUT_SIZE,
+               samples: int = LUT_SAMPLES):
+    """(table, averages) for scene.py and the renderer: both read-only, computed once per key."""
+    return _dfg_tables(*table_key(g_model, k_mode, alpha_remap), size, samples)
+
+
+@lru_cache(maxsize=16)
+def _dfg_tables(g_model, k_mode, alpha_remap, size, samples):
+    table = _dfg_table(g_model, k_mode, alpha_remap, size, samples)
+    avg = _dfg_average(table)
+    avg.setflags(write=False)
+    return table, avg
 
 
 def lut_lookup(lut, NoV, rough):
     """Bilinear lookup of (A, B) as the shader's brdfLUT (texel centres hold i / (size - 1))."""
     from .scene import sampleBilinear
     size = lut.shape[0]
-    uv = np.stack([np.asarray(NoV, float), np.asarray(rough, float)], -1) * ((size - 1) / size) + 0.5 / size
+    NoV, rough = np.broadcast_arrays(np.asarray(NoV, float), np.asarray(rough, float))
+    uv = np.stack([NoV, rough], -1) * ((size - 1) / size) + 0.5 / size
     return sampleBilinear(lut, uv)
+
+
+def average_lookup(avg, rough):
+    """Linear lookup of dfg_average's rows (a size x 1 texture) as the shader's dfgAverage."""
+    from .scene import sampleBilinear
+    size = avg.shape[0]
+    rough = np.asarray(rough, float)
+    uv = np.stack([rough * ((size - 1) / size) + 0.5 / size, np.full_like(rough, 0.5)], -1)
+    return sampleBilinear(np.asarray(avg)[None], uv)
 
 
 def prefilter_samples(roughness: float, count: int, source_face: int) -> np.ndarray:
@@ -437,18 +513,24 @@ class Environment:
 
 
 # -- what the furnace shows -----------------------------------------------------------------------
-def furnace_energy(roughness, size: int = 96, lut=None) -> np.ndarray:
+def furnace_energy(roughness, size: int = 96, lut=None, g_model: str = "schlick_ggx",
+                   energy_compensation: bool = False) -> np.ndarray:
     """The mean reflected radiance of a white metal sphere (albedo 1, metalness 1) in the white
-    furnace, over the ball's image, for each roughness: F0 = 1, so L_o = A + B at every pixel, and
-    1 - that is the energy single-scattering microfacet models lose (the light that would leave
-    after bouncing between microfacets is dropped; Kulla and Conty 2017)."""
+    furnace, over the ball's image, for each roughness: F0 = 1, so L_o = A + B at every pixel
+    (the split-sum table of g_model; Schlick-GGX with k = alpha / 2), and 1 - that is the energy
+    the model loses: to single scattering (the light that would leave after bouncing between
+    microfacets is dropped; Kulla and Conty 2017) and, with Schlick-GGX, to its approximation of
+    Smith's G. With energy_compensation, A + B is scaled by 1 / (A + B): 1."""
     from .scene import sphere_pixels
-    lut = brdf_lut() if lut is None else lut
+    lut = dfg_table(g_model, "ibl", True) if lut is None else lut
     n, cov = sphere_pixels(size)
     NoV = np.maximum(n[cov >= 1][:, 2], brdf.MIN_NOV)
     out = []
     for r in np.atleast_1d(roughness):
         rough = math.sqrt(float(brdf.alphaFromRoughness(r, True)))
         ab = lut_lookup(lut, NoV, np.full_like(NoV, rough))
-        out.append(float((ab[:, 0] + ab[:, 1]).mean()))
+        e = ab[:, 0] + ab[:, 1]
+        if energy_compensation:
+            e = e * brdf.EnergyCompensation(np.ones(3), e)[:, 0]
+        out.append(float(e.mean()))
     return np.array(out)

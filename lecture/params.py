@@ -15,12 +15,12 @@ VIEWS = ("full", "D", "G1_l", "G1_v", "G", "F", "specular", "diffuse", "normal",
 VIEW_HELP = {
     "full": "L_o: f_r * L_i * (n.l), summed over the lights, the deck's reflectance equation",
     "D": "Trowbridge-Reitz GGX normal distribution D(h)",
-    "G1_l": "Schlick-GGX masking G1 towards the light",
-    "G1_v": "Schlick-GGX masking G1 towards the viewer",
-    "G": "Smith's method G = G1(n.v) G1(n.l)",
+    "G1_l": "masking G1 towards the light (Schlick-GGX or Smith's exact, as g_model says)",
+    "G1_v": "masking G1 towards the viewer (Schlick-GGX or Smith's exact, as g_model says)",
+    "G": "Smith's G of g_model: G1(n.v) G1(n.l) (separable) or height-correlated",
     "F": "Fresnel-Schlick F(h.v)",
     "specular": "Cook-Torrance specular D F G / (4 (n.v)(n.l)) (zero where n.l <= 0)",
-    "diffuse": "Lambert diffuse k_d albedo / pi, k_d = (1 - F)(1 - metalness)",
+    "diffuse": "Lambert diffuse k_d albedo / pi, k_d as diffuse_coupling says (default (1 - F)(1 - metalness))",
     "normal": "the shading normal n as colour, n * 0.5 + 0.5 (the perturbed normal when a normal map is on)",
     "tangent_normal": "the normal map's tangent-space normal n_t (after strength) as colour, n_t * 0.5 + 0.5",
 }
@@ -163,6 +163,27 @@ PARAMS: dict[str, Param] = {p.name: p for p in [
        help="On: alpha = roughness^2 (Burley 2012, UE4, Filament). Off: the deck's formula taken literally, alpha = roughness."),
     _p("k_mode", "choice", "direct", label="k for G1", options=("direct", "ibl"),
        help="direct: k = (roughness + 1)^2 / 8 (Karis 2013, point lights); ibl: k = alpha / 2."),
+    _p("g_model", "choice", "schlick_ggx", label="G model",
+       options=("schlick_ggx", "smith_separable", "smith_correlated"),
+       help="schlick_ggx: Schlick's approximation G1 = n.x / (n.x (1 - k) + k) with k from k_mode "
+            "(Karis 2013), the deck's; smith_separable: Smith's exact G1 for GGX, 2 n.x / (n.x + "
+            "sqrt(alpha^2 + (1 - alpha^2)(n.x)^2)), G = G1(l) G1(v); smith_correlated: the "
+            "height-correlated G = 1 / (1 + Lambda(v) + Lambda(l)) (Heitz 2014; Filament's "
+            "V_SmithGGXCorrelated), always >= the separable. The exact forms use alpha, not k."),
+    _p("diffuse_coupling", "choice", "one_minus_f", label="Diffuse coupling",
+       options=("none", "one_minus_f", "albedo_scaled"),
+       help="How much light the diffuse gets after the specular. none: k_d = 1 - metalness (UE4's "
+            "Lambert; a white dielectric returns a little more than 1); one_minus_f: k_d = "
+            "(1 - F(h.v))(1 - metalness), LearnOpenGL's heuristic (F(h.v) belongs to the facets "
+            "that mirror l into v, not to all the light entering the surface); albedo_scaled: "
+            "k_d = (1 - E(l))(1 - E(v)) / (1 - E_avg) (1 - metalness), E the specular's directional "
+            "albedo (Kelemen and Szirmay-Kalos 2001; Kulla and Conty 2017): reciprocal, and a white "
+            "surface returns exactly 1. Image-based lighting uses 1 - (F0 A + B) except for none."),
+    _p("energy_compensation", "bool", False, label="Energy compensation",
+       help="Multiple scattering, approximated: the specular scaled by 1 + F0 (1 / E_ss - 1), E_ss the "
+            "single-scattering albedo with F = 1 from the DFG table of the chosen G (Kulla and Conty "
+            "2017; Fdez-Aguera 2019; Filament). A white metal then returns all the light at every "
+            "roughness; off, single scattering loses up to 69% (roughness 1, n.v = 1)."),
     _p("light_theta", "float", 45.0, label="Light angle from view", min=0.0, max=180.0, step=1.0, unit="deg",
        help="Angle between the light and the viewing direction: 0 = behind the camera, 90 = side, 180 = behind the ball."),
     _p("light_phi", "float", 45.0, label="Light azimuth", min=-180.0, max=180.0, step=1.0, unit="deg",

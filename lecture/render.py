@@ -14,7 +14,8 @@ from .shaders import source
 BACKGROUND = (0.11, 0.11, 0.12)  # display-referred dark grey: a black frame is never "the ball"
 SPEC_NAMES = ("VIEW", "DISPLAY", "TONEMAP", "ENCODING", "OUTPUT", "FILL", "NORMAL_MAP", "LIGHTING")
 # texture units: 0 is left free (moderngl binds through it); each sampler type has its own unit
-UNITS = {"u_normal_map": 1, "u_env_lo": 2, "u_env_hi": 3, "u_brdf_lut": 4, "u_env_sky": 5, "u_backdrop": 6}
+UNITS = {"u_normal_map": 1, "u_env_lo": 2, "u_env_hi": 3, "u_brdf_lut": 4, "u_env_sky": 5, "u_backdrop": 6,
+         "u_dfg": 7, "u_dfg_avg": 8}
 PROBE_TARGETS = ("n", "v", "l", "h", "DG", "F", "fr", "Lo")
 MAX_SIZE = 4096
 
@@ -70,6 +71,7 @@ class Renderer:
         self._environments = {}
         self._env_file = None
         self._scratch = None
+        self._dfg = {}
 
     # -- programs -------------------------------------------------------------------------------
     def program(self, kind: str, probe: bool = False, spec: tuple = ()):
@@ -223,6 +225,22 @@ class Renderer:
             self._environments[key] = ibl.Environment(self.ctx, equirect, face_size, restore=self.scratch_fbo())
         return self._environments[key]
 
+    def dfg_textures(self, g_model: str, k_mode: str, alpha_remap: bool):
+        """The DFG table of a G (lecture.ibl.dfg_tables) and its averages as float textures,
+        uploaded once per distinct table: (table texture, averages texture, size)."""
+        from .ibl import dfg_tables, table_key
+        key = table_key(g_model, k_mode, alpha_remap)
+        if key not in self._dfg:
+            table, avg = dfg_tables(*key)
+            size = table.shape[0]
+            tex = self.ctx.texture((size, size), 2, np.ascontiguousarray(table).tobytes(), dtype="f4")
+            tex_avg = self.ctx.texture((size, 1), 4, np.ascontiguousarray(avg).tobytes(), dtype="f4")
+            for t in (tex, tex_avg):
+                t.repeat_x = t.repeat_y = False
+                t.filter = (self.ctx.LINEAR, self.ctx.LINEAR)
+            self._dfg[key] = (tex, tex_avg, size)
+        return self._dfg[key]
+
     def scratch_fbo(self):
         """A 1x1 framebuffer that is never released: what to bind before releasing others."""
         if self._scratch is None:
@@ -271,17 +289,23 @@ class Renderer:
                 prog[name].value = unit
         if P["normal_map"] != "off" and "u_normal_map" in prog:
             self.normal_texture(P["normal_map"]).use(UNITS["u_normal_map"])
+        if (P["energy_compensation"] or P["diffuse_coupling"] == "albedo_scaled") and "u_dfg" in prog:
+            tex, tex_avg, size = self.dfg_textures(P["g_model"], P["k_mode"], P["alpha_remap"])
+            tex.use(UNITS["u_dfg"])
+            tex_avg.use(UNITS["u_dfg_avg"])
+            prog["u_dfg_size"].value = float(size)
         if P["lighting"] != "point" and ("u_env_lo" in prog or "u_env_sky" in prog):
             from .ibl import level_lod
             env = self.environment(P["environment"])
             lo, hi, mix = level_lod(P, env.n_levels)
             env.levels[int(lo)].use(UNITS["u_env_lo"])
             env.levels[int(hi)].use(UNITS["u_env_hi"])
-            env.lut.use(UNITS["u_brdf_lut"])
+            lut, _, lut_size = self.dfg_textures(P["g_model"], "ibl", P["alpha_remap"])  # k = alpha / 2
+            lut.use(UNITS["u_brdf_lut"])
             env.levels[0].use(UNITS["u_env_sky"])  # level 0 is the environment itself: the backdrop
             a = np.radians(P["env_rotation"])
             for name, value in (("u_env_mix", mix), ("u_env_cs", (float(np.cos(a)), float(np.sin(a)))),
-                                ("u_lut_size", float(env.lut_array.shape[0]))):
+                                ("u_lut_size", float(lut_size))):
                 if name in prog:  # a variant may not read one of them (the compiler drops it)
                     prog[name].value = value
             if "u_env_sh" in prog:
@@ -324,7 +348,8 @@ class Renderer:
             return out
         v3 = lambda a: [float(c) for c in a[:3]]  # noqa: E731
         out.update({
-            "alpha": vals["fr"][3], "k": vals["Lo"][3],
+            "alpha": vals["fr"][3], "k": vals["Lo"][3], "g_model": P["g_model"],
+            "diffuse_coupling": P["diffuse_coupling"], "energy_compensation": bool(P["energy_compensation"]),
             "n": v3(vals["n"]), "v": v3(vals["v"]), "l": v3(vals["l"]), "h": v3(vals["h"]),
             "NoL": vals["l"][3], "NoV": vals["v"][3], "NoH": vals["h"][3], "HoV": vals["F"][3],
             "D": vals["DG"][0], "G": vals["DG"][1], "G1_l": vals["DG"][2], "G1_v": vals["DG"][3],

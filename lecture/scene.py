@@ -50,6 +50,53 @@ class Terms:
     Li: np.ndarray
 
 
+def geometryTerms(g_model, NoV, NoL, alpha, k):
+    """(G1_l, G1_v, G) of the chosen G (g_model): Schlick-GGX with k, or the exact Smith G1 with
+    the separable or the height-correlated G (lecture.brdf; Heitz 2014)."""
+    if g_model == "schlick_ggx":
+        return brdf.G1_SchlickGGX(NoL, k), brdf.G1_SchlickGGX(NoV, k), brdf.G_Smith(NoV, NoL, k)
+    G1_l, G1_v = brdf.G1_SmithGGX(NoL, alpha), brdf.G1_SmithGGX(NoV, alpha)
+    if g_model == "smith_separable":
+        return G1_l, G1_v, brdf.G_SmithGGXSeparable(NoV, NoL, alpha)
+    return G1_l, G1_v, brdf.G_SmithGGXCorrelated(NoV, NoL, alpha)
+
+
+def tables(P, ibl_path=False):
+    """The DFG table (A, B) and its averages for P's G (lecture.ibl.dfg_tables): the point lights'
+    (Schlick-GGX with k_mode) or, with ibl_path, the split sum's (Schlick-GGX with k = alpha / 2)."""
+    from .ibl import dfg_tables
+    return dfg_tables(P["g_model"], "ibl" if ibl_path else P["k_mode"], P["alpha_remap"])
+
+
+def dfgLUT(table, NoX, rough):
+    """(A, B) at (clamp(n.x, 0, 1), roughness), bilinear as the shader's dfgLUT."""
+    from .ibl import lut_lookup
+    return lut_lookup(table, np.clip(NoX, 0.0, 1.0), rough)
+
+
+def dfgAverage(avg, rough):
+    from .ibl import average_lookup
+    return average_lookup(avg, rough)
+
+
+def diffuseWeight(P, F, F0, NoL, ABv, rough, table, avg):
+    """k_d of the chosen diffuse_coupling (the shader's diffuseWeight)."""
+    m = P["metalness"]
+    if P["diffuse_coupling"] == "none":
+        return np.broadcast_to(brdf.kd_None(m), np.shape(F))
+    if P["diffuse_coupling"] == "one_minus_f":
+        return brdf.kd_Metalness(F, m)
+    ABl = dfgLUT(table, NoL, rough)
+    E_v, E_l = brdf.SpecularAlbedo(F0, ABv), brdf.SpecularAlbedo(F0, ABl)
+    a = dfgAverage(avg, rough)
+    E_avg = F0 * a[..., 0:1] + a[..., 1:2]
+    if P["energy_compensation"]:
+        E_v = E_v * brdf.EnergyCompensation(F0, ABv[..., 0] + ABv[..., 1])
+        E_l = E_l * brdf.EnergyCompensation(F0, ABl[..., 0] + ABl[..., 1])
+        E_avg = E_avg + F0 * F0 * a[..., 2:3] + F0 * a[..., 3:4]
+    return brdf.kd_AlbedoScaled(E_l, E_v, E_avg, m)
+
+
 def evalLight(n, v, p, lightPos, intensity, P) -> Terms:
     """All terms for one light; P is the validated parameter dict (lecture.params.validate)."""
     n = np.asarray(n, float)
@@ -63,13 +110,19 @@ def evalLight(n, v, p, lightPos, intensity, P) -> Terms:
     k = brdf.k_Direct(P["roughness"]) if P["k_mode"] == "direct" else brdf.k_IBL(alpha)
     nxh = np.cross(n, h)
     D = brdf.D_GGX(NoH, _dot(nxh, nxh), alpha)
-    G1_l = brdf.G1_SchlickGGX(NoL, k)
-    G1_v = brdf.G1_SchlickGGX(NoV, k)
-    G = brdf.G_Smith(NoV, NoL, k)
+    G1_l, G1_v, G = geometryTerms(P["g_model"], NoV, NoL, alpha, k)
     albedo = np.asarray(P["albedo"], float)
-    F = brdf.F_Schlick(HoV, brdf.F0_Metalness(albedo, P["metalness"], P["f0_dielectric"]))
-    kd = brdf.kd_Metalness(F, P["metalness"])
+    F0 = brdf.F0_Metalness(albedo, P["metalness"], P["f0_dielectric"])
+    F = brdf.F_Schlick(HoV, F0)
     specular = brdf.Specular_CookTorrance(D, F, G, NoV, NoL)
+    rough = np.full(np.shape(NoV), np.sqrt(alpha))  # the tables' row: sqrt(alpha)
+    ABv = table = avg = None
+    if P["energy_compensation"] or P["diffuse_coupling"] == "albedo_scaled":
+        table, avg = tables(P)
+        ABv = dfgLUT(table, NoV, rough)
+    if P["energy_compensation"]:
+        specular = specular * brdf.EnergyCompensation(F0, ABv[..., 0] + ABv[..., 1])
+    kd = diffuseWeight(P, F, F0, NoL, ABv, rough, table, avg)
     diffuse = kd * brdf.Fd_Lambert(albedo)
     f_r = brdf.BRDF_CookTorrance(kd, albedo, specular)
     Li = np.repeat((intensity / dist2)[..., None], 3, axis=-1)

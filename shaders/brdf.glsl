@@ -50,6 +50,38 @@ float G_Smith(float NoV, float NoL, float k) {
     return G1_SchlickGGX(NoV, k) * G1_SchlickGGX(NoL, k);
 }
 
+// Smith's masking for GGX, exact (Walter et al. 2007; Heitz 2014, "Understanding the
+// Masking-Shadowing Function in Microfacet-Based BRDFs"): Lambda(x) =
+// (-1 + sqrt(1 + alpha^2 tan^2 theta)) / 2, written with tan^2 = (1 - x^2) / x^2 so that
+// 2 Lambda x + x = sqrt(alpha^2 + (1 - alpha^2) x^2) needs no division. Uses alpha, not k.
+float SmithGGX_root(float NoX, float alpha) {
+    float a2 = alpha * alpha;
+    return sqrt(a2 + (1.0 - a2) * NoX * NoX);
+}
+
+// Heitz 2014, with GGX's Lambda: G1 = 1 / (1 + Lambda) = 2 (n.x) / ((n.x) + sqrt(alpha^2 +
+// (1 - alpha^2)(n.x)^2)). Schlick-GGX approximates this; at alpha = 1 it is exactly Schlick with
+// k = 1/2. NoX <= 0 masks completely.
+float G1_SmithGGX(float NoX, float alpha) {
+    float x = max(NoX, 0.0);
+    return 2.0 * x / (x + SmithGGX_root(x, alpha));
+}
+
+// Heitz 2014: the separable form G1(v) G1(l), masking and shadowing taken as
+// independent (the deck's "model both and multiply"), with the exact G1.
+float G_SmithGGXSeparable(float NoV, float NoL, float alpha) {
+    return G1_SmithGGX(NoV, alpha) * G1_SmithGGX(NoL, alpha);
+}
+
+// Heitz 2014: the height-correlated form 1 / (1 + Lambda(v) + Lambda(l)): a facet high
+// on the surface is both more visible and more lit, so masking and shadowing are correlated;
+// always >= the separable product. Filament's V_SmithGGXCorrelated is this G / (4 (n.v)(n.l)).
+float G_SmithGGXCorrelated(float NoV, float NoL, float alpha) {
+    float v = max(NoV, 0.0), l = max(NoL, 0.0);
+    float d = l * SmithGGX_root(v, alpha) + v * SmithGGX_root(l, alpha);
+    return d > 0.0 ? 2.0 * v * l / d : 0.0;
+}
+
 // Schlick 1994. F0 is the reflectance at normal incidence; HoV is clamped to [0, 1].
 vec3 F_Schlick(float HoV, vec3 F0) {
     float m = 1.0 - clamp(HoV, 0.0, 1.0);
@@ -77,10 +109,41 @@ vec3 Specular_CookTorrance(float D, vec3 F, float G, float NoV, float NoL) {
 }
 
 // The deck's f_r = kd albedo / pi + ks f_spec with ks = F (already inside the specular term, so
-// not multiplied again) and kd = (1 - F)(1 - metalness): what is reflected is not refracted,
-// and metals refract nothing.
+// not multiplied again) and kd = (1 - F)(1 - metalness) (LearnOpenGL's; a heuristic: F(h.v)
+// belongs to the one facet orientation that mirrors l into v, not to all the light entering
+// the surface): what is reflected is not refracted, and metals refract nothing.
 vec3 kd_Metalness(vec3 F, float metalness) {
     return (1.0 - F) * (1.0 - metalness);
+}
+
+// No coupling (Karis 2013, UE4's Lambert): k_d = 1 - metalness. The diffuse ignores what the
+// specular reflected, so a white dielectric returns slightly more than it receives (1 + E_spec).
+vec3 kd_None(float metalness) {
+    return vec3(1.0 - metalness);
+}
+
+// The specular lobe's directional albedo E(x) = int f_spec (n.l) dl with Schlick's F:
+// F0 A + B, with (A, B) from the DFG table at (n.x, roughness) (Karis 2013's split-sum factor).
+vec3 SpecularAlbedo(vec3 F0, vec2 AB) {
+    return F0 * AB.x + AB.y;
+}
+
+// Kelemen and Szirmay-Kalos 2001, "A Microfacet Based Coupled Specular-Matte BRDF Model with
+// Importance Sampling"; in the form of Kulla and Conty 2017 ("Revisiting Physically Based Shading
+// at Imageworks"): k_d = (1 - E(l))(1 - E(v)) / (1 - E_avg), E_avg = 2 int E(mu) mu dmu. What
+// the specular lobe does not reflect, towards l and towards v, enters the diffuse; reciprocal,
+// and energy-conserving: a white surface's diffuse albedo is exactly 1 - E(v).
+vec3 kd_AlbedoScaled(vec3 E_l, vec3 E_v, vec3 E_avg, float metalness) {
+    return (1.0 - E_l) * (1.0 - E_v) / max(1.0 - E_avg, vec3(1e-6)) * (1.0 - metalness);
+}
+
+// Multiple-scattering energy compensation (Kulla and Conty 2017; Fdez-Aguera 2019, "A
+// Multiple-Scattering Microfacet Model for Real-Time Image-based Lighting"), in Filament's form
+// (Filament docs, "Energy loss in specular reflectance"): scale the single-scattering lobe by
+// 1 + F0 (1 / E_ss - 1), E_ss = A + B its albedo with F = 1, so that a white metal (F0 = 1)
+// returns exactly 1. The factor depends on v only: not reciprocal, a heuristic of real time.
+vec3 EnergyCompensation(vec3 F0, float Ess) {
+    return 1.0 + F0 * (1.0 / max(Ess, 1e-4) - 1.0);
 }
 
 vec3 BRDF_CookTorrance(vec3 kd, vec3 albedo, vec3 specular) {

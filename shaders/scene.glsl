@@ -8,6 +8,15 @@ uniform vec3 albedo;
 uniform float f0_dielectric;
 uniform bool alpha_remap;
 uniform int k_mode;          // 0 direct, 1 ibl
+uniform int g_model;         // 0 schlick_ggx, 1 smith_separable, 2 smith_correlated
+uniform int diffuse_coupling;  // 0 none, 1 one_minus_f, 2 albedo_scaled
+uniform bool energy_compensation;
+// The point lights' DFG table for the chosen G (lecture.ibl.dfg_table; rows: sqrt(alpha) 0..1,
+// columns: n.v 0..1; (A, B)) and its per-row averages 2 int (A, B, A c, B c) mu dmu, c = 1 / E_ss - 1
+// (lecture.ibl.dfg_average; a size x 1 texture).
+uniform sampler2D u_dfg;
+uniform sampler2D u_dfg_avg;
+uniform float u_dfg_size;
 uniform float light_theta;   // degrees from the view axis
 uniform float light_phi;     // degrees around the view axis, 0 = +x (right), 90 = +y (up)
 uniform float light_distance;
@@ -41,6 +50,48 @@ vec3 halfVector(vec3 l, vec3 v, vec3 n) {
     return len2 > 1e-12 ? s * inversesqrt(len2) : n;
 }
 
+// The chosen G (g_model) and its two G1: Schlick-GGX with k, or Smith's exact G1 for GGX with the
+// separable or the height-correlated G (Heitz 2014). Mirrored by lecture.scene.geometryTerms.
+void geometryTerms(float NoV, float NoL, float alpha, float k, out float G1_l, out float G1_v, out float G) {
+    if (g_model == 0) {
+        G1_l = G1_SchlickGGX(NoL, k);
+        G1_v = G1_SchlickGGX(NoV, k);
+        G = G_Smith(NoV, NoL, k);
+        return;
+    }
+    G1_l = G1_SmithGGX(NoL, alpha);
+    G1_v = G1_SmithGGX(NoV, alpha);
+    G = g_model == 1 ? G_SmithGGXSeparable(NoV, NoL, alpha) : G_SmithGGXCorrelated(NoV, NoL, alpha);
+}
+
+// (A, B) of the point lights' table at (clamp(n.x, 0, 1), roughness); texel centres hold i / (size - 1).
+vec2 dfgLUT(float NoX, float rough) {
+    vec2 uv = vec2(clamp(NoX, 0.0, 1.0), rough) * ((u_dfg_size - 1.0) / u_dfg_size) + 0.5 / u_dfg_size;
+    return textureLod(u_dfg, uv, 0.0).rg;
+}
+
+vec4 dfgAverage(float rough) {
+    return textureLod(u_dfg_avg, vec2(rough * ((u_dfg_size - 1.0) / u_dfg_size) + 0.5 / u_dfg_size, 0.5), 0.0);
+}
+
+// k_d of the chosen diffuse_coupling: none (UE4), 1 - F(h.v) (LearnOpenGL's heuristic), or the
+// albedo-scaled (1 - E(l))(1 - E(v)) / (1 - E_avg) (Kelemen and Szirmay-Kalos 2001; Kulla and
+// Conty 2017), E the specular lobe's own albedo (compensated when energy_compensation is on).
+vec3 diffuseWeight(vec3 F, vec3 F0, float NoL, vec2 ABv, float rough) {
+    if (diffuse_coupling == 0) return kd_None(metalness);
+    if (diffuse_coupling == 1) return kd_Metalness(F, metalness);
+    vec2 ABl = dfgLUT(NoL, rough);
+    vec3 E_v = SpecularAlbedo(F0, ABv), E_l = SpecularAlbedo(F0, ABl);
+    vec4 a = dfgAverage(rough);
+    vec3 E_avg = F0 * a.x + a.y;
+    if (energy_compensation) {
+        E_v *= EnergyCompensation(F0, ABv.x + ABv.y);
+        E_l *= EnergyCompensation(F0, ABl.x + ABl.y);
+        E_avg += F0 * F0 * a.z + F0 * a.w;
+    }
+    return kd_AlbedoScaled(E_l, E_v, E_avg, metalness);
+}
+
 struct Terms {
     vec3 l, h;
     float NoL, NoV, NoH, HoV, alpha, k;
@@ -63,12 +114,15 @@ Terms evalLight(vec3 n, vec3 v, vec3 p, vec3 lightPos, float intensity) {
     t.k = k_mode == 0 ? k_Direct(roughness) : k_IBL(t.alpha);
     vec3 nxh = cross(n, t.h);
     t.D = D_GGX(t.NoH, dot(nxh, nxh), t.alpha);
-    t.G1_l = G1_SchlickGGX(t.NoL, t.k);
-    t.G1_v = G1_SchlickGGX(t.NoV, t.k);
-    t.G = G_Smith(t.NoV, t.NoL, t.k);
-    t.F = F_Schlick(t.HoV, F0_Metalness(albedo, metalness, f0_dielectric));
-    t.kd = kd_Metalness(t.F, metalness);
+    geometryTerms(t.NoV, t.NoL, t.alpha, t.k, t.G1_l, t.G1_v, t.G);
+    vec3 F0 = F0_Metalness(albedo, metalness, f0_dielectric);
+    t.F = F_Schlick(t.HoV, F0);
     t.specular = Specular_CookTorrance(t.D, t.F, t.G, t.NoV, t.NoL);
+    float rough = sqrt(t.alpha);  // the tables' row
+    vec2 ABv = vec2(0.0);
+    if (energy_compensation || diffuse_coupling == 2) ABv = dfgLUT(t.NoV, rough);
+    if (energy_compensation) t.specular *= EnergyCompensation(F0, ABv.x + ABv.y);
+    t.kd = diffuseWeight(t.F, F0, t.NoL, ABv, rough);
     t.diffuse = t.kd * Fd_Lambert(albedo);
     t.f_r = BRDF_CookTorrance(t.kd, albedo, t.specular);
     t.Li = vec3(intensity / dist2);
@@ -153,8 +207,9 @@ vec2 sphereMapUV(vec3 n) {
 
 // Image-based lighting: the split sum (Karis 2013, "Real Shading in Unreal Engine 4").
 // L_o = env_intensity (k_d albedo E(n)/pi + prefiltered(r, roughness) (F0 A + B)), where A, B
-// come from the BRDF table at (n.v, roughness), computed with k = alpha / 2 whatever k_mode says
-// (k_mode is the point lights' choice). lecture/ibl.py builds every input on this context.
+// come from the BRDF table at (n.v, roughness) for the chosen G, with k = alpha / 2 for
+// Schlick-GGX whatever k_mode says (k_mode is the point lights' choice); with energy_compensation
+// the specular is scaled by 1 + F0 (1 / (A + B) - 1). lecture/ibl.py builds every input.
 // The GGX-prefiltered chain (level i: roughness i / (levels - 1)): the roughness is uniform, so
 // the two levels around it are bound and blended here (lecture.ibl.level_lod says why).
 uniform samplerCube u_env_lo;
@@ -193,12 +248,16 @@ vec3 iblRadiance(vec3 n, vec3 v, out vec3 diffuse, out vec3 specular) {
     float rough = sqrt(alphaFromRoughness(roughness, alpha_remap));  // the table's roughness
     vec2 AB = brdfLUT(NoV, rough);
     vec3 F0 = F0_Metalness(albedo, metalness, f0_dielectric);
-    vec3 specAlbedo = F0 * AB.x + AB.y;
+    vec3 specAlbedo = SpecularAlbedo(F0, AB);
+    if (energy_compensation) specAlbedo *= EnergyCompensation(F0, AB.x + AB.y);
     vec3 rr = envDirection(r);
     vec3 pre = textureLod(u_env_lo, rr, 0.0).rgb;
     if (u_env_mix > 0.0) pre = mix(pre, textureLod(u_env_hi, rr, 0.0).rgb, u_env_mix);
     specular = env_intensity * pre * specAlbedo;
-    // what the specular lobe reflects is not diffused (in the furnace, a white dielectric is 1)
-    diffuse = env_intensity * (1.0 - specAlbedo) * (1.0 - metalness) * albedo * irradianceSH(envDirection(n));
+    // what the specular lobe reflects is not diffused: k_d = 1 - (F0 A + B) for one_minus_f and
+    // albedo_scaled (in the furnace, a white dielectric is then exactly 1: the albedo-scaled
+    // coupling's (1 - E(v)), exact for a uniform environment); none: 1 - metalness (UE4)
+    vec3 kd = diffuse_coupling == 0 ? kd_None(metalness) : (1.0 - specAlbedo) * (1.0 - metalness);
+    diffuse = env_intensity * kd * albedo * irradianceSH(envDirection(n));
     return diffuse + specular;
 }

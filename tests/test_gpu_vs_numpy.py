@@ -25,6 +25,28 @@ SWEEP = [
 ]
 
 
+# The conventions beside the deck's (issue 11): each G model, each diffuse coupling and the energy
+# compensation, with and without each other, at smooth, middle and full roughness, a metal and a
+# dielectric, grazing light and the light behind the ball; both remaps and both k for Schlick.
+CONVENTIONS = [
+    dict(g_model="smith_separable", roughness=0.3, light_theta=60, light_phi=30),
+    dict(g_model="smith_correlated", roughness=0.0, metalness=1.0, light_theta=100, light_phi=-20),
+    dict(g_model="smith_correlated", roughness=1.0, alpha_remap=False, light_theta=30, light_phi=45),
+    dict(g_model="smith_correlated", roughness=0.5, energy_compensation=True, metalness=1.0,
+         albedo=(1.0, 0.71, 0.29), light_theta=90, light_phi=0),
+    dict(energy_compensation=True, roughness=0.8, metalness=0.5, k_mode="direct", light_theta=45),
+    dict(energy_compensation=True, roughness=0.6, k_mode="ibl", alpha_remap=False, light_theta=140, light_phi=60),
+    dict(diffuse_coupling="none", roughness=0.4, metalness=0.3, light_theta=45),
+    dict(diffuse_coupling="albedo_scaled", roughness=0.7, light_theta=80, light_phi=-90,
+         fill_intensity=80, fill_theta=120, fill_phi=180),
+    dict(diffuse_coupling="albedo_scaled", energy_compensation=True, g_model="smith_separable",
+         roughness=0.9, metalness=0.2, albedo=(0.9, 0.5, 0.2), f0_dielectric=0.2, light_theta=170, light_phi=120),
+    dict(diffuse_coupling="albedo_scaled", g_model="schlick_ggx", k_mode="direct", alpha_remap=False,
+         roughness=0.25, light_theta=30, light_phi=45),
+]
+CONVENTION_VIEWS = ("G1_l", "G1_v", "G", "specular", "diffuse", "full")
+
+
 def _h_well_conditioned(P):
     """Where l is within ~1 degree of -v, h = (l + v) / |l + v| divides float32 rounding by a
     tiny |l + v| (the half vector is undefined at l = -v): the GPU's h there carries a large
@@ -59,6 +81,71 @@ def test_every_view_matches_numpy(gl, view, case):
     # (a light behind the ball leaves its visible side unlit; a metal has no diffuse term)
     if P["light_theta"] < 150 and not (view == "diffuse" and P["metalness"] == 1.0):
         assert np.abs(ref[inside]).max() > 1e-3
+
+
+@pytest.mark.parametrize("view", CONVENTION_VIEWS)
+@pytest.mark.parametrize("case", range(len(CONVENTIONS)))
+def test_every_convention_matches_numpy(gl, view, case):
+    """g_model, diffuse_coupling and energy_compensation on the GPU (the DFG tables as float
+    textures) against the mirror (the same tables, looked up bilinearly in float64)."""
+    _compare(gl, {**CONVENTIONS[case], "view": view})
+
+
+def _nol_well_conditioned(P):
+    """Within 1e-4 of the terminator float32 gives n.l itself only to ~1e-3 (an absolute error of
+    ~3e-8): a term that rises from 0 over dn.l ~ alpha (Smith's exact G1 at alpha = 0.002) carries
+    that relative error; no formula avoids it. Those pixels are left out."""
+    n, _ = scene.sphere_pixels(SIZE)
+    l = scene.keyLight(P) - n
+    l /= np.linalg.norm(l, axis=-1, keepdims=True)
+    return np.abs(np.sum(n * l, axis=-1)) > 1e-4
+
+
+def _compare(gl, values):
+    P = validate(values)
+    raw = gl.render(P, SIZE, raw=True)
+    ref, cov = scene.render_sphere(P, SIZE)
+    inside = cov >= 1.0
+    compared = inside & _h_well_conditioned(P) & _nol_well_conditioned(P)
+    assert compared.sum() > 0.5 * inside.sum()
+    ok, rel = _close(raw[..., :3][compared].astype(float), ref[compared])
+    assert ok.all(), f"{values}: worst relative error {rel.max():.2e}"
+    if P["light_theta"] < 150 and not (P["view"] == "diffuse" and P["metalness"] == 1.0):
+        assert np.abs(ref[inside]).max() > 1e-3
+    return P, raw, ref, inside
+
+
+def test_the_conventions_change_what_they_should(gl):
+    """Each convention's switch changes its own terms and nothing else (a sweep that matched
+    because a switch did nothing would prove nothing)."""
+    base = dict(roughness=0.6, metalness=0.3, light_theta=70, light_phi=20)
+    def ref(view, **kw):
+        return scene.render_sphere(validate({**base, **kw, "view": view}), 64)[0]
+    for g in ("smith_separable", "smith_correlated"):
+        assert np.abs(ref("G", g_model=g) - ref("G")).max() > 0.05
+        assert np.array_equal(ref("D", g_model=g), ref("D"))
+    assert np.abs(ref("G", g_model="smith_separable") - ref("G", g_model="smith_correlated")).max() > 1e-3
+    assert np.array_equal(ref("G1_v", g_model="smith_separable"), ref("G1_v", g_model="smith_correlated"))
+    for dc in ("none", "albedo_scaled"):
+        assert np.abs(ref("diffuse", diffuse_coupling=dc) - ref("diffuse")).max() > 1e-3
+        assert np.array_equal(ref("specular", diffuse_coupling=dc), ref("specular"))
+    assert (ref("specular", energy_compensation=True) >= ref("specular") - 1e-12).all()
+    assert np.abs(ref("specular", energy_compensation=True) - ref("specular")).max() > 1e-3
+    assert np.array_equal(ref("diffuse", energy_compensation=True), ref("diffuse"))  # one_minus_f: F only
+
+
+@pytest.mark.parametrize("g_model", ["schlick_ggx", "smith_separable", "smith_correlated"])
+def test_probe_reports_the_chosen_g(gl, g_model):
+    P = validate({"roughness": 0.45, "light_theta": 75, "light_phi": 10, "g_model": g_model,
+                  "energy_compensation": True, "diffuse_coupling": "albedo_scaled"})
+    out = gl.probe(P, SIZE, 40, 70)
+    n, _ = scene.sphere_pixels(SIZE)
+    t, Lo = scene.shade(n[70, 40][None], n[70, 40][None], P)
+    assert out["g_model"] == g_model and out["diffuse_coupling"] == "albedo_scaled" and out["energy_compensation"]
+    for name in ("G", "G1_l", "G1_v"):
+        assert out[name] == pytest.approx(float(getattr(t, name)[0]), rel=1e-3, abs=1e-5), name
+    assert out["f_r"] == pytest.approx(list(t.f_r[0]), rel=1e-3)
+    assert out["L_o"] == pytest.approx(list(Lo[0]), rel=1e-3)
 
 
 def test_sweep_has_unlit_and_grazing_pixels():

@@ -232,3 +232,47 @@ def test_in_the_furnace_a_perfect_mirror_disappears_into_its_backdrop(gl):
     # with point lights the background stays the display's grey
     point = gl.render(validate({**base, "lighting": "point"}), 96)[..., :3].astype(int)
     assert point[2, 2].max() < 40
+
+
+@pytest.mark.parametrize("g_model", ["schlick_ggx", "smith_separable", "smith_correlated"])
+def test_furnace_white_metal_with_energy_compensation_returns_everything(gl, g_model):
+    """The white furnace on the GPU: a white metal ball returns >= 0.99 of the light at every
+    pixel and roughness with the energy compensation; without it, the loss the split-sum table of
+    that G gives (lecture.ibl.furnace_energy), and more of it with Schlick's k = alpha / 2."""
+    rough = (0.0, 0.25, 0.5, 0.75, 1.0)
+    loss = ibl.furnace_energy(rough, SIZE, g_model=g_model)
+    assert np.all(np.diff(loss) < 0) and loss[-1] < 0.41
+    for r, expect in zip(rough, loss):
+        base = dict(lighting="ibl", environment="furnace", albedo=(1, 1, 1), metalness=1.0, roughness=r, g_model=g_model)
+        on = gl.render(validate({**base, "energy_compensation": True}), SIZE, raw=True)
+        inside = on[..., 3] >= 1
+        assert on[..., :3][inside].min() >= 0.99 and on[..., :3][inside].max() <= 1.01, r
+        off = gl.render(validate(base), SIZE, raw=True)
+        assert off[..., 0][inside].mean() == pytest.approx(expect, abs=1e-2), r
+    assert ibl.furnace_energy([1.0], SIZE, g_model=g_model, energy_compensation=True)[0] == pytest.approx(1.0, abs=1e-6)
+
+
+def test_furnace_splits_the_loss_into_schlick_and_single_scattering():
+    """At roughness 0.5 the split-sum furnace gives 0.80 with Schlick's k = alpha / 2 and 0.88
+    with exact Smith (either form): 0.08 is Schlick's approximation, 0.12 single scattering. At
+    roughness 1 Schlick with k = 1/2 is exact Smith's separable G."""
+    schlick, separable, correlated = (ibl.furnace_energy([0.5, 1.0], g_model=g)
+                                      for g in ("schlick_ggx", "smith_separable", "smith_correlated"))
+    assert round(schlick[0], 2) == 0.80 and round(separable[0], 2) == 0.88 and round(correlated[0], 2) == 0.88
+    assert schlick[1] == pytest.approx(separable[1], abs=2e-3) and correlated[1] > separable[1]
+
+
+@pytest.mark.parametrize("coupling", ["none", "one_minus_f", "albedo_scaled"])
+def test_furnace_white_dielectric_per_coupling(gl, coupling):
+    """Image-based lighting couples the diffuse by 1 - (F0 A + B) for one_minus_f and
+    albedo_scaled (in the furnace exactly what albedo_scaled gives): a white dielectric returns 1;
+    with none (k_d = 1) it returns 1 + F0 A + B."""
+    P = validate(dict(lighting="ibl", environment="furnace", albedo=(1, 1, 1), metalness=0.0, roughness=0.5,
+                      diffuse_coupling=coupling))
+    raw = gl.render(P, SIZE, raw=True)
+    inside = raw[..., 3] >= 1
+    v = raw[..., 0][inside]
+    if coupling == "none":
+        assert v.min() > 1.02 and v.max() < 1.2
+    else:
+        assert np.abs(v - 1.0).max() < 2e-3
