@@ -386,7 +386,7 @@ def render_page(classroom: bool = False) -> str:
 # the page's ES modules (lecture/web/*.js but plot.js, a classic script) are fetched at once, not
 # one import level after another
 MODULEPRELOAD = "\n".join(f'<link rel="modulepreload" href="/static/{p.name}">'
-                          for p in sorted(WEB.glob("*.js")) if p.name != "plot.js")
+                          for p in sorted(WEB.glob("*.js")) if p.name not in ("plot.js", "classroom.js"))
 
 
 PAGE = """<!doctype html>

@@ -47,6 +47,8 @@ def presenter(client):
 
 def test_without_classroom_nothing_changes():
     with TestClient(create_app(render_workers=1, warm=False)) as c:
+        page = c.get("/").text
+        assert "classroom.js" not in page and "pbrPresenterToken" not in page and "scrollActivationWidth" not in page
         assert c.get("/api/classroom").status_code == 404
         assert c.get("/api/classroom/qr.svg").status_code == 404
         with pytest.raises(Exception):
@@ -60,6 +62,8 @@ def test_audience_address_and_qr_code_without_the_token(client, room):
     r = client.get("/api/classroom/qr.svg")
     assert r.status_code == 200 and r.headers["content-type"].startswith("image/svg+xml")
     assert b"<svg" in r.content and b"<path" in r.content
+    page = client.get("/").text
+    assert '<script type="module" src="/static/classroom.js">' in page and "pbrPresenterToken" in page
     for path in ("/", "/api/classroom", "/api/classroom/qr.svg", "/api/deck", "/static/deck.js"):
         assert TOKEN not in client.get(path).text, path
 

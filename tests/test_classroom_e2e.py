@@ -204,7 +204,7 @@ def test_forged_presenter_messages_from_the_audience_are_refused(room):
         ws.onmessage = (e) => { const m = JSON.parse(e.data); got.push(m);
           if (m.type === 'state') { ws.send(JSON.stringify({type: 'hello', token: 'guessed-token'}));
                                     ws.send(JSON.stringify({type: 'update', slide: {id: 'title'}, demos: {ggx: {params: {roughness: 0.05}}}})); }
-          if (got.filter(x => x.type === 'error').length === 2) resolve(got.filter(x => x.type === 'error')); };
+          if (got.filter(x => x.type === 'error').length === 2) { ws.close(); resolve(got.filter(x => x.type === 'error')); } };
     })""")
     assert "wrong presenter token" in reply[0]["message"] and reply[0]["refused"]
     assert "only the presenter" in reply[1]["message"] and reply[1]["refused"]
@@ -216,6 +216,21 @@ def test_forged_presenter_messages_from_the_audience_are_refused(room):
     for path in ("/", "/api/classroom", "/api/classroom/qr.svg", "/static/classroom.js"):
         with urllib.request.urlopen(room["url"] + path) as resp:
             assert token.encode() not in resp.read(), path
+
+
+def test_speaker_view_shows_the_audience_address_and_counts(room):
+    presenter, _ = room["pages"]["presenter"]
+    presenter.wait_for_function("window.RevealNotes !== undefined", timeout=15000)
+    with presenter.context.expect_page() as popup:
+        presenter.keyboard.press("s")
+    speaker = popup.value
+    speaker.set_viewport_size({"width": 1280, "height": 720})
+    speaker.wait_for_function("document.body.innerText.includes('following')", timeout=15000)
+    text = speaker.evaluate("document.body.innerText")
+    assert room["url"].audience in text and "2 following, 0 on their own" in text, text[:400]
+    speaker.wait_for_function("[...document.images].some(i => i.alt.startsWith('QR code') && i.naturalWidth > 0)")
+    speaker.screenshot(path=str(ART / "classroom-speaker-view.png"))
+    speaker.close()
 
 
 def test_phone_follower_portrait_and_landscape(room):

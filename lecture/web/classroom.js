@@ -13,6 +13,7 @@ import { h } from "./dom.js";
 
 const TOKEN_KEY = "pbrPresenterToken";
 const PHONE = "(max-width: 600px) and (orientation: portrait)";
+const SIZES = [256, 512, 768, 1024];
 
 class Classroom {
   constructor(deck, info) {
@@ -145,6 +146,10 @@ class Classroom {
   watchDemo(d) {
     if (d.__classroom) return;
     d.__classroom = true;
+    // frame sizes in a few steps, so the room's screens ask for the same (params, size, quality)
+    // and the server renders each state once for all of them
+    const own = d.frameSize.bind(d);
+    d.frameSize = () => { const s = own(); return SIZES.find((x) => x >= s) || SIZES[SIZES.length - 1]; };
     // "change" is emitted for the user's own changes only (never by setState)
     d.addEventListener("change", () => {
       if (this.role === "presenter") return this.queueDemo(d.id);
@@ -242,7 +247,9 @@ class Classroom {
     // its QR code and the counts; the notes are re-sent to the speaker window when they change
     if (this.role !== "presenter") return;
     const c = this.counts || { following: 0, detached: 0 };
-    const html = `<div class="classroom-notes"><img alt="QR code of the audience address" src="${location.origin}${this.info.qr}">` +
+    // inline styles: the speaker window does not load this page's style sheets
+    const html = `<div class="classroom-notes" style="display:flex;gap:12px;align-items:center;margin-bottom:10px">` +
+      `<img alt="QR code of the audience address" src="${location.origin}${this.info.qr}" style="width:120px;height:120px;background:#fff">` +
       `<div><b>Audience:</b> ${this.info.audience_url}<br><span class="classroom-counts">${c.following} following, ` +
       `${c.detached} on their own</span> (${this.lecturer.pace}-paced)</div></div>`;
     for (const aside of document.querySelectorAll("aside.notes")) {
