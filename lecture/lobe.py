@@ -112,21 +112,39 @@ def _plotter(size):
         pl.set_background(BACKGROUND)
         dummy = _polydata(*lobe_mesh(plots_default(), resolution=16))
         st = {"pl": pl}
+        tp = text_px(size)
         st["lobe"] = pl.add_mesh(dummy, scalars="value", cmap="viridis", smooth_shading=True,
                                  show_scalar_bar=True, scalar_bar_args=dict(
-                                     title="value", vertical=True, position_x=0.86, position_y=0.1,
-                                     height=0.8, width=0.08, n_labels=5, fmt="%.3g", title_font_size=14,
-                                     label_font_size=12, color="white"))
+                                     title="value", vertical=False, position_x=0.2, position_y=0.02,
+                                     height=0.2, width=0.6, n_labels=3, fmt="%.2g", title_font_size=tp,
+                                     label_font_size=tp, color="white", unconstrained_font_size=True))
         st["bar"] = next(iter(pl.scalar_bars.values()))
         st["disc"] = pl.add_mesh(pv.Disc(inner=0.0, outer=1.15, r_res=1, c_res=64), color=(0.5, 0.5, 0.55),
                                  opacity=0.35, show_scalar_bar=False)
         st["arrows"] = {k: pl.add_mesh(pv.Arrow(), color=c, show_scalar_bar=False) for k, c in ARROWS.items()}
         st["overlays"] = []
-        st["text"] = pl.add_text("", position="upper_left", font_size=9, color="white")
+        st["text"] = pl.add_text("", position="upper_left", font_size=tp, color="white")
+        st["tp"] = tp
         _STATE["plotter"] = st
     if tuple(st["pl"].window_size) != tuple(size):
         st["pl"].window_size = list(size)
+    tp = text_px(size)
+    if st.get("tp") != tp:  # the text follows the image's size
+        st["tp"] = tp
+        st["text"].GetTextProperty().SetFontSize(tp)
+        for prop in (st["bar"].GetTitleTextProperty(), st["bar"].GetLabelTextProperty()):
+            prop.SetFontSize(tp)
     return st
+
+
+# The page shows a lobe image of N pixels in a box of 300 slide px, which reveal.js scales to
+# about 195 screen px at 1280x720: text TEXT_FRACTION of the image's height is then >= 14 px on screen.
+TEXT_FRACTION = 0.075
+
+
+def text_px(size) -> int:
+    """The lobe's text height (title, colour-bar title and labels) in image pixels."""
+    return max(12, round(TEXT_FRACTION * int(size[1])))
 
 
 def plots_default():
@@ -183,8 +201,8 @@ def render_lobe(P, *, size=(512, 512), term=None, overlay=(), azimuth=0.0, eleva
         lut.log_scale = False
         lobe.mapper.scalar_range = (0.0, cmax)
     sym, _, unit = plots.TERM_LABEL[name]
-    label = sym + (" (n.l)" if cos_weighted else "") + (f", {unit}" if unit else "")
-    st["bar"].SetTitle(label)
+    label = sym + (" (n.l)" if cos_weighted else "") + (f" in {unit}" if unit else " (unitless)")
+    st["bar"].SetTitle(label)  # quantity and unit, centred over the bar at the bottom
     # arrows: n, l and the mirror direction r = 2 (n.l) n - l
     l = plots.light_dir(P)
     r = np.array([-l[0], -l[1], l[2]])
@@ -204,10 +222,10 @@ def render_lobe(P, *, size=(512, 512), term=None, overlay=(), azimuth=0.0, eleva
     for act in st["overlays"][len(extra):]:
         act.visibility = False
     alpha = float(brdf.alphaFromRoughness(P["roughness"], P["alpha_remap"]))
-    st["text"].SetText(2, f"{label}, light at {P['light_theta']:g} deg\n"
-                        f"roughness {P['roughness']:g} (alpha {alpha:.3g}), metalness {P['metalness']:g}"
+    # short lines: at a readable size (text_px) the image holds about 20 characters a line
+    st["text"].SetText(2, f"light {P['light_theta']:g} deg\nalpha {alpha:.2g}"
                         + ("\nradius: log, 3 decades" if log else "")
-                        + (f"\n+ {len(extra)} overlay(s), wireframe" if extra else ""))
+                        + (f"\n+ {len(extra)} overlay(s)" if extra else ""))
     _camera(pl, P, azimuth, elevation)
     pl.render()
     img = pl.screenshot(return_img=True)

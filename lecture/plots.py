@@ -322,7 +322,9 @@ def _material_curves():
             label = f"{name}, luminance of F0 ({', '.join(f'{v:g}' for v in f0)})"
         else:
             label = f"{name}, F0 {f0[0]:g}"
-        out.append(dict(label=label, y=_lists(luminance(F)), channel="luminance" if coloured else None,
+        short = label.split(", luminance")[0] + (", luminance" if coloured else "")  # the page's legend
+        out.append(dict(label=label, legend=short.replace(", F0", ""), y=_lists(luminance(F)),
+                        channel="luminance" if coloured else None,
                         rgb=_lists(F) if coloured else None, f0=list(f0), material=name,
                         color=material_colour(f0), **extra))
     for s, d in zip(out, _dashes([s["color"] for s in out])):

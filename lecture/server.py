@@ -82,7 +82,7 @@ def create_app(render_workers: int | None = None, warm: bool = True, classroom=N
     app = FastAPI(title="PBR Lecture", version=__version__, lifespan=lifespan)
     app.state.render_pool, app.state.lobe_pool = render_pool, lobe_pool
     app.mount("/static", StaticFiles(directory=WEB), name="static")
-    for pkg in ("reveal.js", "katex"):
+    for pkg in ("reveal.js", "katex", "uplot"):
         d = NODE_MODULES / pkg / "dist"
         if d.is_dir():
             app.mount(f"/vendor/{pkg}", CachedStaticFiles(directory=d), name=pkg)
@@ -394,11 +394,14 @@ PAGE = """<!doctype html>
 <link rel="stylesheet" href="/vendor/reveal.js/theme/black.css">
 <link rel="stylesheet" href="/vendor/katex/katex.min.css">
 <link rel="stylesheet" href="/static/deck.css">
+<link rel="stylesheet" href="/vendor/uplot/uPlot.min.css">
+<link rel="stylesheet" href="/static/plot.css">
 </head><body>
 <div class="reveal"><div class="slides">
 {sections}
 </div></div>
 <script src="/vendor/reveal.js/reveal.js"></script>
+<script src="/vendor/uplot/uPlot.iife.min.js"></script>
 <script src="/static/plot.js"></script>
 <script src="/static/deck.js"></script>
 </body></html>
