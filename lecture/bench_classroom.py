@@ -8,9 +8,10 @@ parameters, latest wins (one frame in flight, the newest state waiting), as the 
 
 - classroom_<N>_followers_ms_p95: from a presenter input to the first frame at least that new at
   the last of the N followers (p50 beside it), over the drag.
-- classroom_renders_per_state: frame renders the server ran during the drag (its /metrics) per
-  distinct requested state (demo parameters, size, quality); 1 when identical requests are
-  rendered once and fanned out.
+- classroom_renders_per_state: frame renders the server's workers ran during the drag (its
+  /metrics) per distinct state delivered to anyone (every request here has the same size and
+  quality); 1 when identical requests are rendered once and fanned out (below 1 where the frame
+  cache serves a revisited state).
 - classroom_followers_max: the largest N of 30, 100, 300 whose p95 stays under 100 ms.
 """
 from __future__ import annotations
@@ -33,18 +34,18 @@ def _pct(xs, q):
 
 
 def frame_renders(url: str) -> float | None:
-    """Frame renders the server ran so far, from its Prometheus /metrics (None if it has none)."""
+    """Frame renders the server's workers ran so far, from its Prometheus /metrics
+    (``pbr_job_ms_count{kind="frame"}``: one per frame job run; None if it has no such metric)."""
     try:
         with urllib.request.urlopen(url + "/metrics", timeout=5) as r:
             text = r.read().decode()
     except OSError:
         return None
-    total = None
     for line in text.splitlines():
-        m = re.match(r'^(pbr_\w*render\w*_total|pbr_jobs_total)\{([^}]*)\}\s+([0-9.e+]+)$', line)
-        if m and 'frame' in m.group(2) and 'cache' not in m.group(1):
-            total = (total or 0.0) + float(m.group(3))
-    return total
+        m = re.match(r'^pbr_job_ms_count\{[^}]*kind="frame"[^}]*\}\s+([0-9.e+]+)$', line)
+        if m:
+            return float(m.group(1))
+    return None
 
 
 class Follower:
@@ -55,7 +56,6 @@ class Follower:
         self.pending = None                            # the newest state's (seq, params)
         self.states = 0
         self.ready = asyncio.Event()
-        self.requested: set = set()
 
     async def start(self):
         import websockets
@@ -81,7 +81,6 @@ class Follower:
         seq, params = self.pending
         self.pending = None
         self.in_flight = True
-        self.requested.add(json.dumps(params, sort_keys=True))
         await self.frames.send(json.dumps({"type": "frame", "view": DEMO, "seq": seq, "size": DRAFT_SIZE,
                                            "draft": True, "params": params}))
 
@@ -103,7 +102,9 @@ class Follower:
             await ws.close()
 
 
-async def _drive(url: str, token: str, n: int, events: int) -> dict:
+async def _drive(url: str, token: str, n: int, events: int, run: int = 0) -> dict:
+    """One drag with ``n`` followers. Each run sets its own light azimuth, so no state of an
+    earlier run is in the server's frame cache (revisits within the drag may be)."""
     import websockets
     base = url.replace("http://", "ws://")
     followers = [Follower(base) for _ in range(n)]
@@ -121,24 +122,28 @@ async def _drive(url: str, token: str, n: int, events: int) -> dict:
             raise SystemExit(f"bench: the presenter token was refused: {msg['message']}")
     pframes = await websockets.connect(base + "/ws", max_size=1 << 22)
 
-    async def drain(ws):
-        async for _ in ws:
-            pass
-    drains = [asyncio.create_task(drain(p)), asyncio.create_task(drain(pframes))]
+    presenter_frames: list[int] = []
+
+    async def drain(ws, seqs=None):
+        async for data in ws:
+            if seqs is not None and not isinstance(data, str):
+                n = struct.unpack("<I", data[:4])[0]
+                seqs.append(json.loads(data[4:4 + n])["seq"])
+    drains = [asyncio.create_task(drain(p)), asyncio.create_task(drain(pframes, presenter_frames))]
     # warm-up: a few states, so the first frames' set-up is not timed
     for i in range(5):
         await p.send(json.dumps({"type": "update", "seq": i, "slide": {"id": DEMO},
-                                 "demos": {DEMO: {"params": {"roughness": 0.5 + i / 100}}}}))
+                                 "demos": {DEMO: {"params": {"roughness": 0.5 + i / 100, "light_phi": -170.0 + 13 * run}}}}))
         await asyncio.sleep(0.1)
     await asyncio.sleep(0.5)
     renders0 = frame_renders(url)
     sent: dict[int, float] = {}
-    states = set()
+    states: dict[int, str] = {}   # seq -> the state (parameters) it carried
     t0 = time.perf_counter()
     for i in range(events):
         seq = 1000 + i
-        params = {"roughness": round(0.05 + 0.9 * (0.5 + 0.5 * np.sin(i / 12)), 2)}
-        states.add(json.dumps(params, sort_keys=True))
+        params = {"roughness": round(0.05 + 0.9 * (0.5 + 0.5 * np.sin(i / 12)), 2), "light_phi": -170.0 + 13 * run}
+        states[seq] = json.dumps(params, sort_keys=True)
         sent[seq] = time.perf_counter()
         await p.send(json.dumps({"type": "update", "seq": seq, "demos": {DEMO: {"params": params}}}))
         await pframes.send(json.dumps({"type": "frame", "view": DEMO, "seq": seq, "size": DRAFT_SIZE,
@@ -160,12 +165,16 @@ async def _drive(url: str, token: str, n: int, events: int) -> dict:
             missed += 1
         else:
             lat.append(worst * 1e3)
-    requested = set().union(*(f.requested for f in followers)) | states
+    # the distinct states that reached anyone (a state every socket skipped, latest wins, is
+    # rendered for nobody)
+    delivered = {states[s] for s in presenter_frames if s in states}
+    for arr in arrivals:
+        delivered |= {states[s] for s, _ in arr if s in states}
     out = {"p50": _pct(lat, 50), "p95": _pct(lat, 95), "missed": missed, "inputs": len(sent),
            "frames_per_follower": float(np.mean([len(a) for a in arrivals])),
            "states_per_follower": float(np.mean([f.states for f in followers]))}
     if renders0 is not None and renders1 is not None:
-        out["renders_per_state"] = (renders1 - renders0) / max(1, len(requested))
+        out["renders_per_state"] = (renders1 - renders0) / max(1, len(delivered))
     for t in drains:
         t.cancel()
     await p.close(); await pframes.close()
@@ -180,11 +189,11 @@ def bench_classroom(results: dict, events: int = 240, counts=(30, 100, 300)):
             raise SystemExit("bench: the server did not print a presenter link")
         token = url.presenter.split("#presenter=", 1)[1]
         # baseline in the same run: one presenter and a single follower
-        one = asyncio.run(_drive(url, token, 1, events))
+        one = asyncio.run(_drive(url, token, 1, events, run=0))
         results["classroom_1_follower_ms_p95"] = one["p95"]
         best = 0
-        for n in counts:
-            r = asyncio.run(_drive(url, token, n, events))
+        for k, n in enumerate(counts):
+            r = asyncio.run(_drive(url, token, n, events, run=k + 1))
             results[f"classroom_{n}_followers_ms_p50"] = r["p50"]
             results[f"classroom_{n}_followers_ms_p95"] = r["p95"]
             results[f"classroom_{n}_followers_missed"] = r["missed"]

@@ -415,15 +415,18 @@ def lan_address() -> str:
             return "127.0.0.1"
 
 
-def make_room(host: str, port: int, store: ClassroomStore | None = None) -> Room:
-    """A room with a fresh token; the audience's address uses this machine's network address when
-    the server listens on every interface."""
-    shown = lan_address() if host in ("0.0.0.0", "::", "") else host
-    if ":" in shown:
-        shown = f"[{shown}]"
-    audience = f"http://{shown}:{port}/"
-    token = secrets.token_urlsafe(24)
-    return Room(token, audience, store, presenter_url=f"{audience}#presenter={token}")
+def make_room(host: str, port: int, store: ClassroomStore | None = None, token: str | None = None,
+              audience_url: str | None = None) -> Room:
+    """A room with a fresh token (or the one given: several processes serving one room share it);
+    the audience's address is the one given (e.g. the load balancer's), else this server's, with
+    this machine's network address when the server listens on every interface."""
+    if audience_url is None:
+        shown = lan_address() if host in ("0.0.0.0", "::", "") else host
+        if ":" in shown:
+            shown = f"[{shown}]"
+        audience_url = f"http://{shown}:{port}/"
+    token = token or secrets.token_urlsafe(24)
+    return Room(token, audience_url, store, presenter_url=f"{audience_url}#presenter={token}")
 
 
 def qr_svg(url: str) -> bytes:

@@ -457,7 +457,9 @@ def serve(host: str = "127.0.0.1", port: int = 8000, classroom: bool = False):
     room = None
     if classroom:
         from .classroom import make_room
-        room = make_room(host, port)
+        # several processes serving one room (make cluster) share a token and the balancer's address
+        room = make_room(host, port, token=os.environ.get("PBR_CLASSROOM_TOKEN") or None,
+                         audience_url=os.environ.get("PBR_CLASSROOM_URL") or None)
         print(f"Classroom mode.\n  presenter (keep this link to yourself): {room.presenter_url}\n"
               f"  audience (on the title slide, with its QR code): {room.audience_url}", flush=True)
     # frames up to 1 MiB reach the app, which answers anything over MAX_MESSAGE with a clear error

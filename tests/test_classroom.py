@@ -213,3 +213,13 @@ def test_latest_wins_per_follower_no_backlog_and_no_wait_for_the_slow():
     assert slow_got[-1]["version"] == 100 and slow_got[-1]["seq"] == 99
     assert slow_got[-1]["demos"][DEMO]["params"]["roughness"] == pytest.approx(0.05 + 99 / 200)
     assert len(fast_got) >= 90 and fast_got[-1]["version"] == 100
+
+
+def test_make_room_links():
+    r = classroom.make_room("0.0.0.0", 8123)
+    assert "0.0.0.0" not in r.audience_url and r.audience_url.endswith(":8123/")
+    assert r.token not in r.audience_url and r.presenter_url == f"{r.audience_url}#presenter={r.token}"
+    assert len(r.token) >= 32 and classroom.make_room("0.0.0.0", 8123).token != r.token
+    shared = classroom.make_room("127.0.0.1", 8001, token="t" * 32, audience_url="http://lb.example/")
+    assert shared.presenter_url == "http://lb.example/#presenter=" + "t" * 32
+    assert shared.token_ok("t" * 32) and not shared.token_ok("t" * 31) and not shared.token_ok(None)

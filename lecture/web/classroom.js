@@ -316,7 +316,11 @@ class Classroom {
     if (!this.wasPhone) { this.wasPhone = true; Reveal.layout(); }
     if (this.phoneSlide === cur) return;
     if (!this.phoneEl) {
-      this.phoneEl = h("main", { id: "pbr-phone" });
+      // the deck's own arrows and swipes are hidden with it: previous and next slide here
+      const nav = h("nav", { class: "classroom-phone-nav" },
+        h("button", { class: "prev", "aria-label": "previous slide", onclick: () => Reveal.prev() }, "‹ previous"),
+        h("button", { class: "next", "aria-label": "next slide", onclick: () => Reveal.next() }, "next ›"));
+      this.phoneEl = h("main", { id: "pbr-phone" }, nav);
       document.body.append(this.phoneEl);
     }
     // the slide's own elements move (listeners, canvases and typeset formulas with them)
