@@ -95,7 +95,8 @@ def _drive_slider(page, demo: str, events: int) -> dict:
     page.evaluate(f"Reveal.slide(...Object.values(Reveal.getIndices(document.getElementById('{demo}'))))")
     page.wait_for_function(f"window.__pbrDemos.get('{demo}') && window.__pbrDemos.get('{demo}').canvas.dataset.painted", timeout=30000)
     page.wait_for_timeout(1500)  # plots and lobe of this slide settle
-    page.evaluate("window.__pbrStats.latencies = []; window.__pbrStats.inputs = []; window.__pbrStats.plotPaint = []")
+    page.evaluate("window.__pbrStats.latencies = []; window.__pbrStats.inputs = []; window.__pbrStats.plotPaint = [];"
+                  " if (window.PBRPlot && PBRPlot.drawMs) PBRPlot.drawMs.length = 0")
     page.evaluate("""async ([demo, n]) => {
         const s = document.querySelector(`#${demo} input[name=roughness]`);
         const t0 = performance.now();
@@ -150,6 +151,11 @@ def bench_browser(results: dict, events: int = 240, demo: str = "ggx", plain: st
         if pl:
             results["plot_update_ms_p50"] = pct(pl, 50)
             results["plot_update_ms_p95"] = pct(pl, 95)
+        # of which drawing (plot.js: uPlot's setData for the line plots, the polar plot by hand)
+        draws = page.evaluate("window.PBRPlot && PBRPlot.drawMs ? PBRPlot.drawMs.slice() : []")
+        if draws:
+            results["plot_draw_ms_p50"] = pct(draws, 50)
+            results["plot_draw_ms_p95"] = pct(draws, 95)
         # the 3D lobe follows once the slider rests: time from the last input to its lobe
         last = max(stats.get("inputs", []), key=lambda i: i["v"], default=None)
         lobes = [p["t"] for p in stats.get("plotPaint", []) if p["kind"] == "lobe" and last and p["v"] is not None

@@ -150,3 +150,31 @@ def test_plots_at_1920(site, size):
         _check(page, slide, must_fit=False)
         assert not problems, problems
         page.close()
+
+
+def test_hover_readout_and_pins(site):
+    page, problems = _open(site, "ggx", 1280, 720)
+    canvas = page.locator("#ggx canvas.plot-curve_D")
+    box = canvas.bounding_box()
+    page.mouse.move(box["x"] + box["width"] * 0.5, box["y"] + box["height"] * 0.3)
+    page.wait_for_timeout(200)
+    text = page.inner_text("#ggx .plot-panel-curve_D .plot-readout")
+    assert text.startswith("theta_h = ") and "D, alpha" in text, text
+    cur = page.evaluate("""() => { const c = document.querySelector('#ggx canvas.plot-curve_D'), u = PBRPlot.chart(c);
+        const r = document.querySelector('#ggx .plot-panel-curve_D .plot-readout'), s = c.getBoundingClientRect().width / c.offsetWidth;
+        return {idx: u.cursor.idx, left: u.cursor.left, px: parseFloat(getComputedStyle(r).fontSize) * s}; }""")
+    assert cur["idx"] is not None and cur["left"] > 0 and cur["px"] >= 14 - 0.01  # the cursor follows the mouse
+    # a pin stays as a dashed curve, labelled, while the slider moves on
+    page.click("#ggx .plot-panel-curve_D button.pin")
+    page.evaluate("""() => { const s = document.querySelector('#ggx input[name=roughness]'); s.value = 0.7;
+        s.dispatchEvent(new Event('input', {bubbles: true})); }""")
+    page.wait_for_function("""() => { const d = window.__pbrDemos.get('ggx').plotState.curve_D.data;
+        return d && d.params.roughness === 0.7; }""", timeout=30000)
+    page.wait_for_timeout(300)
+    st = _state(page, "ggx", "curve_D")
+    pins = [r for r in st["rows"] if r["label"].startswith("pin 1: ")]
+    assert len(pins) == 1 and "0.09" in pins[0]["label"], [r["label"] for r in st["rows"]]
+    assert any(r["label"].startswith("D, alpha = 0.49") for r in st["rows"])
+    page.screenshot(path=str(OUT / "plots-ggx-pinned-1280x720.png"))
+    assert not problems, problems
+    page.close()

@@ -216,7 +216,7 @@
     st.host = host;
     canvas.addEventListener("mousemove", (e) => cursorAt(canvas, e));
     canvas.addEventListener("mouseleave", () => st.u && st.u.setCursor({ left: -10, top: -10 }));
-    if (window.ResizeObserver) new ResizeObserver(() => st.data && redraw(canvas)).observe(canvas);
+    if (window.ResizeObserver) new ResizeObserver(() => { if (st.layout) st.layout.ok = false; if (st.data) redraw(canvas); }).observe(canvas);
     return host;
   }
 
@@ -232,12 +232,13 @@
   // the npm build), fonts are given in screen px, and its mouse mapping holds
   const innerScale = (st) => { const r = st.host.getBoundingClientRect(); return st.host.offsetWidth > 0 && r.width > 0 ? r.width / st.host.offsetWidth : 1; };
 
-  function drawLine(canvas, data, pins, st) {
-    const outer = screen(canvas);
-    const host = ensureHost(canvas, st);
-    const g = canvas.getContext("2d"); g.clearRect(0, 0, canvas.width, canvas.height);
+  // The layout (the canvas's box, the slide's scale) is measured once and again only after a resize
+  // (window, reveal.js, the canvas's own box): during a drag a draw reads and writes no layout.
+  function layout(canvas, st) {
+    if (st.layout && st.layout.ok) return st.layout;
+    const outer = screen(canvas), host = ensureHost(canvas, st);
     const Wc = canvas.offsetWidth, Hc = canvas.offsetHeight;
-    if (!(Wc > 0 && Hc > 0)) return;
+    if (!(Wc > 0 && Hc > 0)) return null;
     const W = Math.round(Wc * outer.s), H = Math.round(Hc * outer.s);
     Object.assign(host.style, { left: canvas.offsetLeft + "px", top: canvas.offsetTop + "px", width: W + "px", height: H + "px",
       transform: `scale(${1 / outer.s})`, transformOrigin: "0 0" });
@@ -246,12 +247,31 @@
     host.style.setProperty("--plot-text", sc.tick + "px");
     // the readout under the plot is in the slide's scale
     if (canvas.parentElement) canvas.parentElement.style.setProperty("--plot-text", outer.tick + "px");
+    canvas.getContext("2d").clearRect(0, 0, canvas.width, canvas.height);
+    return (st.layout = { ok: true, W, H, sc });
+  }
+
+  function drawLine(canvas, data, pins, st) {
+    const L = layout(canvas, st);
+    if (!L) return;
+    const { W, H, sc } = L, host = st.host;
     const specs = seriesSpecs(data, pins);
     st.specs = specs; st.data = data; st.sc = sc;
-    const sig = JSON.stringify([specs.map((s) => [s.label, s.stroke, s.dash]), isLog(data), data.kind, data.x_label, data.y_label, sc.tick, sc.ratio]);
+    // what needs a new chart: the series' number and styles, the axes, the size; a label that
+    // changes with a slider ("D, alpha = 0.09") is updated in place
+    const sig = JSON.stringify([specs.map((s) => [!!s.pin, s.stroke, s.dash, s.serie ? s.serie.material : s.mark && s.mark.name]), isLog(data), data.kind, data.x_label, data.y_label, sc.tick, sc.ratio]);
     const values = aligned(data, specs);
     if (st.u && st.sig === sig && st.W === W && st.H === H) {
       const yr = yRange(data, specs);
+      const rows = st.u.root.querySelectorAll(".u-legend .u-series");
+      specs.forEach((p, i) => {
+        const row = rows[i], old = st.specs0 && st.specs0[i];
+        if (!row || !old || old.label === p.label) { if (old) p.shown = old.shown; return; }
+        p.shown = old.shown === old.label ? p.label : old.shown;
+        st.u.series[i + 1].label = p.shown; row.dataset.label = p.label;
+        row.querySelector(".u-label").textContent = p.shown;
+      });
+      st.specs0 = specs;
       st.u.batch(() => {
         st.u.setData(values, false);
         st.u.setScale("x", { min: Math.min(...finite(data.x)), max: Math.max(...finite(data.x)) });
@@ -286,12 +306,16 @@
         const m = document.createElement("canvas").getContext("2d"); m.font = font(sc.label);
         for (const [i, room] of [[0, st.u.bbox.width / sc.dpr - 8], [1, st.u.bbox.height / sc.dpr - 8]]) {
           const a = st.u.axes[i];
-          if (a.label && m.measureText(a.label).width > room) { a.label = a.label.split(":")[0].split(" (")[0] + (a.label.includes("(") && !a.label.split(":")[0].includes("(") ? "" : ""); st.u.redraw(false, true); }
+          if (a.label && m.measureText(a.label).width > room) {
+            a.label = a.label.split(":")[0];
+            if (m.measureText(a.label).width > room) a.label = a.label.split(" (")[0];
+            st.u.redraw(false, true);
+          }
         }
       }
       st.fits = !(leg && leg.offsetHeight > 0.6 * H && !host.classList.contains("side"));
       canvas.dataset.plotFits = st.fits ? "yes" : "no";  // no: the box is too small for the chart and its legend at this text size
-      st.sig = sig; st.W = W; st.H = H;
+      st.sig = sig; st.W = W; st.H = H; st.specs0 = specs;
       // the legend's rows (uPlot leaves out the x series when the legend is not live)
       st.u.root.querySelectorAll(".u-legend .u-series").forEach((row, i) => {
         const s = specs[i], mk = row.querySelector(".u-marker");
@@ -303,17 +327,25 @@
         if (s.serie && s.serie.material) row.dataset.material = s.serie.material;
         if (s.mark) row.dataset.mark = s.mark.name;
       });
+      const legPx = [...st.u.root.querySelectorAll(".u-legend .u-label")].map((e) => parseFloat(getComputedStyle(e).fontSize) * sc.s);
+      const axisPx = Math.min(...st.u.axes.map((a) => Math.min(a.font[1], a.labelFont[1]))) / sc.dpr;
+      st.basePx = Math.min(axisPx, ...legPx);
     }
-    const legPx = [...st.u.root.querySelectorAll(".u-legend .u-label")].map((e) => parseFloat(getComputedStyle(e).fontSize) * sc.s);
-    const axisPx = Math.min(...st.u.axes.map((a) => Math.min(a.font[1], a.labelFont[1]))) / sc.dpr;
-    st.basePx = Math.min(axisPx, ...legPx);
     report(st);
   }
 
   // ---- the polar plot: drawn here ----
   function drawPolar(canvas, data, pins, st) {
-    const sc = screen(canvas);
-    const Wc = canvas.offsetWidth || canvas.width, Hc = canvas.offsetHeight || canvas.height;
+    if (!(st.layout && st.layout.ok)) {
+      const sc = screen(canvas), Wc = canvas.offsetWidth, Hc = canvas.offsetHeight;
+      if (!(Wc > 0 && Hc > 0)) return;
+      st.layout = { ok: true, sc, Wc, Hc };
+      if (!st.observed && window.ResizeObserver) {
+        st.observed = true;
+        new ResizeObserver(() => { st.layout.ok = false; if (st.data) redraw(canvas); }).observe(canvas);
+      }
+    }
+    const { sc, Wc, Hc } = st.layout;
     const r = sc.ratio, W = Math.round(Wc * r), H = Math.round(Hc * r);
     if (canvas.width !== W || canvas.height !== H) { canvas.width = W; canvas.height = H; }
     const g = canvas.getContext("2d");
@@ -395,7 +427,12 @@
   }
 
   // ---- interface ----
+  const drawMs = [];  // how long each draw took in this page (make bench reads it)
   function draw(canvas, data, pins = []) {
+    const t0 = performance.now();
+    try { drawNow(canvas, data, pins); } finally { if (drawMs.length < 20000) drawMs.push(performance.now() - t0); }
+  }
+  function drawNow(canvas, data, pins) {
     let st = STATES.get(canvas);
     if (!st) STATES.set(canvas, (st = { kind: data.kind, canvas }));
     st.data = data; st.pins = pins;
@@ -442,10 +479,12 @@
     return `${name} = ${fmt(xs)}: ` + shown.map((s) => `${s.label || "y"} = ${fmt(s.y[i])}`).join("; ");
   }
 
-  const redrawAll = () => { for (const c of STATES.keys()) if (c.isConnected && c.offsetWidth > 0) redraw(c); };
+  const redrawAll = () => {
+    for (const [c, st] of STATES) { if (st.layout) st.layout.ok = false; if (c.isConnected && c.offsetWidth > 0) redraw(c); }
+  };
   window.addEventListener("resize", () => requestAnimationFrame(redrawAll));
   if (window.Reveal && Reveal.on) Reveal.on("resize", () => requestAnimationFrame(redrawAll));
 
   const chart = (canvas) => (STATES.get(canvas) || {}).u || null;  // the uPlot instance (tests)
-  window.PBRPlot = { draw, readout, fmt, title: (k) => TITLES[k] || k, minTextPx, MIN_TEXT_PX, redrawAll, chart };
+  window.PBRPlot = { draw, readout, fmt, title: (k) => TITLES[k] || k, minTextPx, MIN_TEXT_PX, redrawAll, chart, drawMs };
 })();
