@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass, replace
 from typing import Any
 
-VIEWS = ("full", "D", "G1_l", "G1_v", "G", "F", "specular", "diffuse", "normal", "tangent_normal")
+VIEWS = ("full", "D", "G1_l", "G1_v", "G", "F", "specular", "diffuse", "normal", "tangent_normal", "n_dot_l")
 VIEW_HELP = {
     "full": "L_o: f_r * L_i * (n.l), summed over the lights, the deck's reflectance equation",
     "D": "Trowbridge-Reitz GGX normal distribution D(h)",
@@ -23,6 +23,7 @@ VIEW_HELP = {
     "diffuse": "Lambert diffuse k_d albedo / pi, k_d = (1 - F)(1 - metalness)",
     "normal": "the shading normal n as colour, n * 0.5 + 0.5 (the perturbed normal when a normal map is on)",
     "tangent_normal": "the normal map's tangent-space normal n_t (after strength) as colour, n_t * 0.5 + 0.5",
+    "n_dot_l": "the cosine factor max(n.l, 0) of the reflectance equation, towards the key light",
 }
 
 
@@ -200,6 +201,12 @@ PARAMS: dict[str, Param] = {p.name: p for p in [
        help="A tangent-space normal map perturbing the shading normal only (not the geometry, not the "
             "silhouette): bricks, bumps, noise are generated (lecture.textures); image: the file loaded "
             "with Renderer.load_normal_map."),
+    _p("material_maps", "choice", "off", label="Material maps",
+       options=("off", "albedo", "roughness", "metalness", "all"),
+       help="The brick wall's generated maps (lecture.textures) applied to the ball: albedo, roughness "
+            "or metalness read per pixel instead of its slider, or all three (a textured material), at "
+            "the normal map's tiling. Image-based lighting keeps its prefiltered reflection at the "
+            "roughness slider's value (the chain is chosen per frame)."),
     _p("normal_strength", "float", 1.0, label="Normal strength", min=0.0, max=2.0, step=0.01,
        help="Scales the map's tangential part (n_t.xy) before renormalising; 0 = flat, 1 = as stored."),
     _p("normal_tiling", "float", 4.0, label="Normal tiling", min=1.0, max=16.0, step=1.0,

@@ -60,7 +60,7 @@ class PlotError(ValueError):
 def resolve_term(P: dict, term: str | None) -> str:
     """The term a plot shows: ``term`` or the demo's view; the 'normal' view plots the full f_r."""
     t = term or P["view"]
-    if t == "normal":
+    if t in ("normal", "tangent_normal", "n_dot_l"):  # views that are not a BRDF term
         t = "full"
     if t not in TERMS:
         raise PlotError(f"term={t!r} is not a known term: allowed {', '.join(TERMS)}")

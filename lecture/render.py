@@ -17,6 +17,7 @@ SPEC_NAMES = ("VIEW", "DISPLAY", "TONEMAP", "ENCODING", "OUTPUT", "FILL", "NORMA
 UNITS = {"u_normal_map": 1, "u_env_lo": 2, "u_env_hi": 3, "u_brdf_lut": 4, "u_env_sky": 5, "u_backdrop": 6}
 PROBE_TARGETS = ("n", "v", "l", "h", "DG", "F", "fr", "Lo")
 MAX_SIZE = 4096
+UNITS.update({"u_albedo_map": 9, "u_material_map": 10})  # material maps (scene.glsl materialAt)
 
 
 class RenderError(ValueError):
@@ -196,6 +197,20 @@ class Renderer:
             self._normal_textures[kind] = self._normal_texture(normal_map(kind, NORMAL_MAP_SIZE))
         return self._normal_textures[kind]
 
+    def material_textures(self):
+        """The brick wall's maps as float textures (lecture.textures, NORMAL_MAP_SIZE): albedo (rgb,
+        linear) and (roughness, metalness, 0); mipmapped, REPEAT, made once."""
+        if getattr(self, "_material_textures", None) is None:
+            from .scene import material_textures
+            out = []
+            for img in material_textures():
+                tex = self.ctx.texture((img.shape[1], img.shape[0]), 3, np.ascontiguousarray(img, "f4").tobytes(), dtype="f4")
+                tex.build_mipmaps()
+                tex.filter = (self.ctx.LINEAR_MIPMAP_LINEAR, self.ctx.LINEAR)
+                out.append(tex)
+            self._material_textures = tuple(out)
+        return self._material_textures
+
     def load_environment(self, env) -> None:
         """The environment environment=file uses: a .hdr path (lecture.ibl.load_environment) or an
         equirectangular float array (H, 2H, 3) of radiance."""
@@ -271,6 +286,10 @@ class Renderer:
                 prog[name].value = unit
         if P["normal_map"] != "off" and "u_normal_map" in prog:
             self.normal_texture(P["normal_map"]).use(UNITS["u_normal_map"])
+        if P.get("material_maps", "off") != "off" and "u_albedo_map" in prog:
+            albedo_tex, material_tex = self.material_textures()
+            albedo_tex.use(UNITS["u_albedo_map"])
+            material_tex.use(UNITS["u_material_map"])
         if P["lighting"] != "point" and ("u_env_lo" in prog or "u_env_sky" in prog):
             from .ibl import level_lod
             env = self.environment(P["environment"])

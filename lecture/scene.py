@@ -73,8 +73,13 @@ def evalLight(n, v, p, lightPos, intensity, P) -> Terms:
     diffuse = kd * brdf.Fd_Lambert(albedo)
     f_r = brdf.BRDF_CookTorrance(kd, albedo, specular)
     Li = np.repeat((intensity / dist2)[..., None], 3, axis=-1)
-    return Terms(l, h, NoL, NoV, NoH, HoV, float(alpha), float(k), D, G1_l, G1_v, G, F, kd,
+    return Terms(l, h, NoL, NoV, NoH, HoV, _scalar(alpha), _scalar(k), D, G1_l, G1_v, G, F, kd,
                  specular, diffuse, f_r, Li)
+
+
+def _scalar(x):
+    """A float where the material is uniform; per-pixel arrays with material maps."""
+    return float(x) if np.ndim(x) == 0 else np.asarray(x, float)
 
 
 def keyLight(P):
@@ -99,6 +104,7 @@ def viewValue(t: Terms, Lo, n, view: str, nt=None):
         "G": lambda: s(t.G), "F": lambda: t.F, "specular": lambda: t.specular,
         "diffuse": lambda: t.diffuse, "normal": lambda: n * 0.5 + 0.5,
         "tangent_normal": lambda: np.asarray(nt) * 0.5 + 0.5,
+        "n_dot_l": lambda: s(np.maximum(t.NoL, 0.0)),
     }[view]()
 
 
@@ -132,6 +138,8 @@ def render_sphere(P, size: int, normal_texture=None):
     mipmaps differ from this where the map is minified (towards the rim). Point lights only."""
     n, coverage = sphere_pixels(size)
     ns, nt = n, None
+    if P.get("material_maps", "off") != "off":
+        P = materialAt(P, sphereMapUV(n, P["normal_tiling"]))
     if P.get("normal_map", "off") != "off":
         if normal_texture is None:
             from .textures import decode_normals, normal_map
@@ -147,6 +155,33 @@ def render_sphere(P, size: int, normal_texture=None):
 
 # --- normal maps and image-based lighting ---
 NORMAL_MAP_SIZE = 256  # the generated maps' size on the GPU
+
+
+def material_textures(size: int = NORMAL_MAP_SIZE):
+    """What the GPU's material maps hold: (albedo rgb, (roughness, metalness, 0)), float32, row 0
+    at the top (lecture.textures' brick wall)."""
+    from .textures import generate
+    rm = np.stack([generate("roughness", size)[..., 0], generate("metalness", size)[..., 0],
+                   np.zeros((size, size), np.float32)], -1)
+    return generate("albedo", size), np.ascontiguousarray(rm, np.float32)
+
+
+def materialAt(P, uv, textures=None):
+    """P with the material of each surface point where material_maps says so (the shader's
+    materialAt): albedo (..., 3), roughness (...), metalness (..., 1), sampled bilinearly at level 0
+    (the GPU's mipmaps differ where the maps are minified, towards the rim)."""
+    which = P.get("material_maps", "off")
+    if which == "off":
+        return P
+    albedo_tex, material_tex = textures or material_textures()
+    a = sampleBilinear(albedo_tex, uv)
+    rm = sampleBilinear(material_tex, uv)
+    shape = np.shape(uv)[:-1]
+    Q = dict(P)
+    Q["albedo"] = a if which in ("albedo", "all") else np.broadcast_to(np.asarray(P["albedo"], float), shape + (3,))
+    Q["roughness"] = rm[..., 0] if which in ("roughness", "all") else np.full(shape, float(P["roughness"]))
+    Q["metalness"] = (rm[..., 1] if which in ("metalness", "all") else np.full(shape, float(P["metalness"])))[..., None]
+    return Q
 
 
 def tangentNormal(stored, strength):

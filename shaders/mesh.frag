@@ -2,11 +2,12 @@
 #include "pixel.glsl"
 in vec3 v_position;
 in vec3 v_normal;
-#if !defined(SPECIALISE) || NORMAL_MAP == 1
 in vec2 v_uv;
+#if !defined(SPECIALISE) || NORMAL_MAP == 1
 in vec4 v_tangent;
 #endif
 void main() {
+    materialAt(v_uv * normal_tiling);
     vec3 n = normalize(v_normal);
     vec3 nt = vec3(0.0, 0.0, 1.0);
     vec3 ns = n;

@@ -29,6 +29,36 @@ uniform int view;
 // The camera looks down -z (orthographic), so v = +z everywhere; the ball is the unit sphere.
 const vec3 VIEW_DIR = vec3(0.0, 0.0, 1.0);
 
+// --- material maps: the generated brick-wall material (lecture.textures) on the ball ---
+// material_maps (0 off, 1 albedo, 2 roughness, 3 metalness, 4 all) replaces the uniforms albedo,
+// roughness and metalness by the maps' texels at the surface point: materialAt(uv) sets the
+// material of this pixel, and from here on the names albedo, roughness and metalness mean it (the
+// defines below), so every function that follows shades the textured material unchanged. Each
+// entry point calls materialAt before shading (sphere.frag, mesh.frag). Mirrored by
+// lecture.scene.materialAt. The maps: u_albedo_map rgb = linear albedo; u_material_map r =
+// perceptual roughness, g = metalness (both data, linear); mipmapped, REPEAT.
+uniform int material_maps;
+uniform sampler2D u_albedo_map;
+uniform sampler2D u_material_map;
+vec3 materialAlbedo;
+float materialRoughness;
+float materialMetalness;
+void materialAt(vec2 uv) {
+    materialAlbedo = albedo;
+    materialRoughness = roughness;
+    materialMetalness = metalness;
+    if (material_maps != 0) {  // sampled together, in uniform control flow (mip levels need it)
+        vec3 a = texture(u_albedo_map, uv).rgb;
+        vec2 rm = texture(u_material_map, uv).rg;
+        if (material_maps == 1 || material_maps == 4) materialAlbedo = a;
+        if (material_maps == 2 || material_maps == 4) materialRoughness = rm.r;
+        if (material_maps == 3 || material_maps == 4) materialMetalness = rm.g;
+    }
+}
+#define albedo materialAlbedo
+#define roughness materialRoughness
+#define metalness materialMetalness
+
 vec3 lightPosition(float theta_deg, float phi_deg, float dist) {
     float t = radians(theta_deg), p = radians(phi_deg);
     return dist * vec3(sin(t) * cos(p), sin(t) * sin(p), cos(t));
@@ -96,6 +126,7 @@ vec3 viewValue(Terms t, vec3 Lo, vec3 n, vec3 nt) {
     if (view == 6) return t.specular;
     if (view == 7) return t.diffuse;
     if (view == 8) return n * 0.5 + 0.5;
+    if (view == 10) return vec3(max(t.NoL, 0.0));  // n_dot_l: the reflectance equation's cosine
     return nt * 0.5 + 0.5;
 }
 

@@ -23,6 +23,7 @@ void main() {
     // pick random levels).
     vec3 stored = vec3(0.0, 0.0, 1.0);
     if (HAS_NORMAL_MAP) stored = texture(u_normal_map, sphereMapUV(n)).xyz;
+    materialAt(sphereMapUV(n));  // the material maps likewise, at the same texel as the normal map
     if (coverage <= 0.0) { emitBackground(); return; }
     vec3 nt = vec3(0.0, 0.0, 1.0);
     vec3 ns = n;  // the shading normal; the point stays on the sphere

@@ -623,3 +623,35 @@ def test_half_picture_has_one_highlight():
     d = BY_ID["half-picture"].demo
     assert d.defaults()["fill_intensity"] == 0
     assert "two highlights" not in d.params["lighting"].help and "one highlight" in d.params["lighting"].help
+
+
+def test_inputs_slides_apply_their_map_to_the_ball():
+    """080-100: beside the slider's ball, the same ball with the slide's map applied per pixel."""
+    from lecture import scene
+    want = {"input-albedo": "albedo", "input-roughness": "roughness", "input-metalness": "all"}
+    for sid, which in want.items():
+        d = BY_ID[sid].demo
+        assert d.compare and d.compare["set"]["material_maps"] == which, sid
+        P = d.validate({**d.compare["set"], "view": "full", "normal_tiling": 1})
+        Q = d.validate({"view": "full", "normal_tiling": 1})
+        textured, cov = scene.render_sphere(P, 48)
+        plain, _ = scene.render_sphere(Q, 48)
+        m = cov > 0.99
+        assert np.abs(textured[m] - plain[m]).max() > 0.02, sid
+
+
+def test_reflectance_equation_opens_on_the_cosine_alone():
+    """120: the n_dot_l view is max(n.l, 0): 1 facing the light, 0 beyond the terminator."""
+    from lecture import scene
+    d = BY_ID["reflectance-equation"].demo
+    P = d.defaults()
+    assert P["view"] == "n_dot_l" and "full" in d.views
+    value, cov = scene.render_sphere(P, 64)
+    n, _ = scene.sphere_pixels(64)
+    lpos = scene.keyLight(P)
+    l = lpos - n
+    l /= np.linalg.norm(l, axis=-1, keepdims=True)
+    expect = np.maximum((n * l).sum(-1), 0.0)
+    m = cov > 0
+    assert np.allclose(value[m][:, 0], expect[m]) and np.allclose(value[..., 0], value[..., 2])
+    assert value[m].max() > 0.99 and (value[m][:, 0] == 0).any()
