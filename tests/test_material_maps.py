@@ -33,6 +33,17 @@ def test_gpu_material_maps_match_numpy(gl, which, view):
     assert np.quantile(err, 0.995) < 2e-3 and np.median(err) < 1e-4, (which, view, err.max())
 
 
+@pytest.mark.parametrize("extra", [{"energy_compensation": True, "diffuse_coupling": "albedo_scaled"},
+                                   {"g_model": "smith_correlated", "diffuse_coupling": "none"}])
+def test_gpu_material_maps_with_the_other_conventions(gl, extra):
+    P = validate({"material_maps": "all", "normal_tiling": 1, "view": "full", **extra})
+    gpu = gl.render(P, SIZE, raw=True)[..., :3].astype(float)
+    ref, _ = scene.render_sphere(P, SIZE)
+    m = _central(SIZE)
+    err = np.abs(gpu[m] - ref[m]) / max(float(np.abs(ref[m]).max()), 1e-6)
+    assert np.quantile(err, 0.995) < 2e-3 and np.median(err) < 1e-4, (extra, err.max())
+
+
 def test_maps_change_the_ball_where_the_sliders_do_not():
     """albedo on: the ball shows the bricks' red and the iron plates; off: one colour."""
     off, _ = scene.render_sphere(validate({"view": "diffuse"}), 64)
