@@ -95,9 +95,15 @@ def F_Schlick(HoV, F0):
     return F0 + (1.0 - F0) * (m ** 5)[..., None]
 
 
+def _colour_axis(x):
+    """A per-point scalar (shape S, e.g. metalness from a material map) against colours S + (3,)."""
+    x = _a(x)
+    return x[..., None] if x.ndim else x
+
+
 def F0_Metalness(albedo, metalness, f0_dielectric):
     """The deck's F0 = mix(0.04, albedo, metalness)."""
-    albedo, metalness = _a(albedo), _a(metalness)
+    albedo, metalness = _a(albedo), _colour_axis(metalness)
     return f0_dielectric * (1.0 - metalness) + albedo * metalness
 
 
@@ -116,7 +122,7 @@ def Specular_CookTorrance(D, F, G, NoV, NoL):
 
 def kd_Metalness(F, metalness):
     """kd = (1 - F)(1 - metalness): LearnOpenGL's heuristic (F(h.v) is one facet's, not the light's)."""
-    return (1.0 - _a(F)) * (1.0 - _a(metalness))
+    return (1.0 - _a(F)) * (1.0 - _colour_axis(metalness))
 
 
 def kd_None(metalness):
