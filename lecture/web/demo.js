@@ -216,6 +216,7 @@ export class Demo extends EventTarget {
     this.drawnSeq = header.seq;
     stats.timeline.draws = stats.timeline.draws || [];
     if (stats.timeline.draws.length < 3) stats.timeline.draws.push([header.seq, performance.now()]);
+    const bitmap_w = bitmap.width;
     if (this.canvas.width !== bitmap.width) { this.canvas.width = bitmap.width; this.canvas.height = bitmap.height; }
     this.ctx2d.drawImage(bitmap, 0, 0);
     bitmap.close();
@@ -234,6 +235,9 @@ export class Demo extends EventTarget {
         stats.firstFrame[this.id] = now - this.shownAt;
         this.deck.afterFirstPaint();
       }
+      // every paint of the main render: when, which state, at full resolution or a draft (make bench)
+      if (!stats.paints) stats.paints = [];
+      if (stats.paints.length < 20000) stats.paints.push({ t: now, v: version, full: bitmap_w === this.frameSize(), demo: this.id });
       this.pendingInputs = this.pendingInputs.filter((inp) => {
         if (inp.v <= version) { stats.latencies.push(now - inp.t); return false; }
         return true;

@@ -9,7 +9,8 @@
 //     on-screen size over its pixel size.
 //   window.__pbrLayoutReport(root?)  what is wrong with the layout of the current slide:
 //     {overflow: [...], clipped: [...], overlaps: [...]} (each a short description): text outside
-//     the slide, text clipped by a box that hides overflow, a control over a render or a plot.
+//     the slide, text clipped by a box that hides overflow (a box that scrolls does not hide it),
+//     a control over a render or a plot.
 const SKIP = "aside.notes, script, style, .katex-mathml";
 
 function slideScale() {
@@ -18,12 +19,21 @@ function slideScale() {
   return slides.offsetWidth ? r.width / slides.offsetWidth : 1;
 }
 // the on-screen scale of an element: its box on screen over its layout box (reveal.js transforms or
-// zooms the slide; a plot library may lay text outside it)
+// zooms the slide; a plot library may counter-scale its own chart); the layout width from the
+// computed style (offsetWidth is rounded to whole pixels), on the nearest block box
+function layoutWidth(a) {
+  const cs = getComputedStyle(a);
+  let w = parseFloat(cs.width);
+  if (cs.boxSizing !== "border-box") {
+    for (const k of ["paddingLeft", "paddingRight", "borderLeftWidth", "borderRightWidth"]) w += parseFloat(cs[k]) || 0;
+  }
+  return w;
+}
 function scaleOf(el, fallback) {
   for (let a = el; a; a = a.parentElement) {
-    if (a.offsetWidth > 0 && getComputedStyle(a).display !== "inline") {
-      const r = a.getBoundingClientRect();
-      return r.width > 0 ? r.width / a.offsetWidth : fallback;
+    if (a.offsetWidth >= 50 && getComputedStyle(a).display !== "inline") {
+      const r = a.getBoundingClientRect(), w = layoutWidth(a);
+      return r.width > 0 && w > 0 ? r.width / w : fallback;
     }
   }
   return fallback;
@@ -52,6 +62,7 @@ export function textReport(root = Reveal.getCurrentSlide()) {
   let best = { min_px: Infinity, text: "", where: "", items: 0 };
   const consider = (px, text, where) => {
     best.items++;
+    px = Math.round(px * 100) / 100;  // to 0.01 px: layout widths are floats
     if (px < best.min_px) best = { ...best, min_px: px, text: text.trim().slice(0, 40), where };
   };
   for (const [n, el] of textNodes(root)) {
@@ -84,11 +95,19 @@ export function layoutReport(root = Reveal.getCurrentSlide()) {
   const clipsContent = (el) => {
     if (!clips.has(el)) {
       const cs = getComputedStyle(el);
-      clips.set(el, cs.overflowX !== "visible" || cs.overflowY !== "visible" || /paint|strict|content/.test(cs.contain));
+      // a box that hides what does not fit (a scroller does not: its content is reachable)
+      const hides = (o) => o === "hidden" || o === "clip";
+      clips.set(el, hides(cs.overflowX) || hides(cs.overflowY) || /paint|strict|content/.test(cs.contain));
     }
     return clips.get(el);
   };
+  const scrolls = (a) => { const cs = getComputedStyle(a); return /auto|scroll/.test(cs.overflowY + cs.overflowX); };
+  const scrollers = new Set();
   for (const [n, el] of textNodes(root)) {
+    // text in a box that scrolls is reachable: the box itself is what must fit (checked below)
+    let sc = null;
+    for (let a = el; a && a !== root; a = a.parentElement) if (scrolls(a)) { sc = a; break; }
+    if (sc && !sc.classList.contains("katex-display")) { scrollers.add(sc); continue; }
     const range = document.createRange();
     range.selectNodeContents(n);
     for (const r0 of range.getClientRects()) {
@@ -103,6 +122,13 @@ export function layoutReport(root = Reveal.getCurrentSlide()) {
         }
       }
       if (clipped) break;
+    }
+  }
+  for (const sc of scrollers) {
+    const r = sc.getBoundingClientRect();
+    if (!inside(r, slide) || !inside(r, view)) out.overflow.push(`${describe(sc)} (scrolls) outside the slide`);
+    for (let a = sc.parentElement; a && a !== root.parentElement; a = a.parentElement) {
+      if (clipsContent(a) && !inside(r, a.getBoundingClientRect())) { out.clipped.push(`${describe(sc)} (scrolls) clipped by ${describe(a)}`); break; }
     }
   }
   // a box that hides overflow and has more content than room
