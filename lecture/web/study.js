@@ -11,14 +11,14 @@ export class Study {
     this.present = url.params.get("mode") === "present";
   }
   // before reveal.js lays out the deck: the disclosures, and the mode the URL asks for
-  // Each slide's text, its "More" and (demo slides) its panel share one column, div.side.
+  // Each slide's text column, .slide-text, also holds its "More", (demo slides) its panel and the
+  // pixel readout: it is the column (class "side"), and whatever moves the slide's text (the
+  // classroom's phone view) moves them with it.
   prepare() {
     for (const section of document.querySelectorAll(".reveal .slides section")) {
       const text = section.querySelector(":scope > .slide-text");
       if (!text) continue;
-      const side = h("div", { class: "side" });
-      section.insertBefore(side, text);
-      side.append(text);
+      text.classList.add("side");
       this.more(section);
     }
     this.apply();
@@ -54,7 +54,7 @@ export class Study {
       q.innerHTML = q.innerHTML.replace(/^\s*Precise:\s*/, "");
       return q;
     }));
-    text.after(h("details", { class: "more" }, h("summary", {}, "More: what is precise here"), body));
+    text.append(h("details", { class: "more" }, h("summary", {}, "More: what is precise here"), body));
   }
 
   // a demo's panel: built by the demo (it knows its declaration), placed beside the slide text
