@@ -547,8 +547,11 @@ def _draw_polar(fig, main, others, log):
         if -90 <= ang <= 90:
             long = {"n": "normal n", "l": "light l", "r": "mirror direction r"}[name]
             ax.plot([math.radians(ang)] * 2, [0, rmax], label=f"{long} ({ang:g} deg)", **st)
-            ax.text(math.radians(ang + (4 if ang >= 0 else -4)), rmax * 0.93, name, color=st["color"], ha="center", va="center",
-                    fontsize=11, fontweight="bold")
+            # the letter just outside the rim (never over a curve), clear of the 30-degree tick labels
+            off = (ang + 15) % 30 - 15
+            at = ang if abs(off) >= 7 else ang + (7 - abs(off)) * (1 if off >= 0 else -1)
+            ax.text(math.radians(at), rmax * 1.07, name, color=st["color"], ha="center", va="center",
+                    fontsize=11, fontweight="bold", clip_on=False)
     if m["light_below_horizon"]:
         ax.text(0.5, 0.08, "light below the horizon: nothing is reflected", transform=ax.transAxes,
                 ha="center", fontsize=8)
@@ -557,9 +560,14 @@ def _draw_polar(fig, main, others, log):
         ticks = np.arange(0, dec + 1)
         ax.set_rticks(ticks)
         ax.set_yticklabels([f"{top * 10.0 ** (t - dec):.3g}" for t in ticks])
+    else:  # a few radius ticks: their labels lie along the horizon and must not run into each other
+        from matplotlib.ticker import MaxNLocator
+        ax.yaxis.set_major_locator(MaxNLocator(4))
     ax.set_thetagrids(np.arange(-90, 91, 30))
     ax.set_title(main["title"] + (" (log radius)" if log else "") + "\nradius: " + main["y_label"])
-    fig.legend(loc="outside lower center", ncol=3, fontsize=7, framealpha=0.8)
+    labels = ax.get_legend_handles_labels()[1]
+    ncol = 1 if max(map(len, labels)) > 34 else 2 if max(map(len, labels)) > 20 else 3  # never wider than the figure
+    fig.legend(loc="outside lower center", ncol=ncol, fontsize=7, framealpha=0.8)
 
 
 def _casing(color, background="#ffffff"):

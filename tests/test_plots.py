@@ -427,3 +427,28 @@ def test_every_material_curve_is_labelled_in_its_own_colour():
     assert ("aluminium", "silver") in alike and ("gold", "water") not in alike
     for a, b in alike:
         assert style[a] != style[b], (a, b)
+
+
+def test_lobe_text_is_readable_and_not_clipped(tmp_path):
+    """The lobe's title and colour-bar text are TEXT_FRACTION of the image's height (>= 14 px on
+    screen as the page shows a 320 px lobe at 1280x720), and the colour bar's title ('quantity in
+    unit') lies inside the image: no text touches its left or right edge."""
+    _run_py(f"""
+        from lecture import lobe
+        from lecture.params import validate
+        P = validate({{"roughness": 0.3, "light_theta": 45, "view": "specular"}})
+        open("{tmp_path}/l320.png", "wb").write(lobe.render_lobe(P, size=(320, 320), azimuth=30, elevation=25))
+        open("{tmp_path}/l768.png", "wb").write(lobe.render_lobe(P, size=(768, 768), azimuth=30, elevation=25))
+    """)
+    for n in (320, 768):
+        img = _png((tmp_path / f"l{n}.png").read_bytes())
+        white = (img > 200).all(-1)  # text is white; the n arrow (light grey, in the middle) is kept out below
+        corner = white[: int(0.3 * n), : int(0.2 * n)]
+        rows = np.nonzero(corner.any(1))[0]
+        assert rows.size, n
+        first = rows[: np.argmax(np.diff(np.r_[rows, 10 ** 6]) > 1) + 1]  # the first line of the title
+        assert first.size >= 0.045 * n, (n, first.size)  # cap height of ~0.075 n text; was ~0.02 n (9 pt)
+        bottom = white[int(0.7 * n):]
+        assert bottom.any(), n  # the colour bar's title and labels
+        assert not bottom[:, :2].any() and not bottom[:, -2:].any(), n  # nothing clipped at the sides
+    assert lobe.text_px((320, 320)) == round(lobe.TEXT_FRACTION * 320)
