@@ -123,6 +123,10 @@ def test_presenter_drives_followers_detach_and_snap_back(room):
     assert np.abs(after_a - before).mean() > 2, "the follower's canvas did not change"
     assert np.abs(after_a - after_b).mean() < 1.0, "two followers show different frames of one state"
     presenter.screenshot(path=str(ART / "classroom-presenter-ggx.png"))
+    presenter.set_viewport_size({"width": 1280, "height": 720})
+    presenter.wait_for_timeout(300)
+    presenter.screenshot(path=str(ART / "classroom-presenter-ggx-1280.png"))
+    presenter.set_viewport_size({"width": 1920, "height": 1080})
     page_a.screenshot(path=str(ART / "classroom-follower-ggx.png"))
 
     # follower A drags its own slider: A detaches; neither the presenter nor B changes
@@ -261,7 +265,8 @@ def test_phone_follower_portrait_and_landscape(room):
     assert "Roughness" in m["values"] or "roughness" in m["values"].lower(), m["values"]
     assert f"{r:g}"[:3] in m["values"], (r, m["values"])
     assert pixels(phone).std() > 5
-    phone.screenshot(path=str(ART / "classroom-phone-portrait.png"), full_page=True)
+    phone.screenshot(path=str(ART / "classroom-phone-portrait.png"))   # what the screen shows
+    phone.screenshot(path=str(ART / "classroom-phone-portrait-page.png"), full_page=True)
 
     # a touch drag on a slider detaches the phone as a mouse drag does
     phone.locator("#pbr-phone input[name=roughness]").scroll_into_view_if_needed()
