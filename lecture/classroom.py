@@ -4,9 +4,10 @@
 (in the URL fragment, which browsers never send to a server, so it reaches no log), and the
 audience's, without it. The state the room shares lives behind `ClassroomStore`:
 
-    current slide (id, indices, fragment), pace (lecturer- or student-paced), and per demo its
-    parameters (the soloed term is the `view` parameter) and its page state (`ui`: comparison
-    shown, plot pins and options, the probed pixel), each demo with the version it last changed
+    current slide (id, indices, fragment), pace (lecturer- or student-paced), per demo its
+    parameters (the soloed term is the `view` parameter) and page state (`ui`: comparison shown,
+    the probed pixel), and per demo its plot pins; each demo and pin set with the version it
+    last changed
 
 Only the socket that showed the token may change it (`apply`); every socket is told the newest
 state (`subscribe`). Followers only sync state: they ask for frames through the normal `/ws` frame
@@ -53,8 +54,9 @@ from fastapi.responses import JSONResponse, Response
 
 PACES = ("lecturer", "student")
 STATUSES = ("following", "detached", "presenter")
-MAX_UI_BYTES = 8 * 1024          # one demo's page state (pins, probe, plot options), as JSON
-MAX_MESSAGE = 64 * 1024          # one classroom message
+MAX_UI_BYTES = 8 * 1024          # one demo's page state (comparison shown, probed pixel), as JSON
+MAX_PINS_BYTES = 256 * 1024      # one demo's plot pins (plot data), as JSON
+MAX_MESSAGE = 1024 * 1024        # one classroom message
 COUNTS_EVERY_S = 0.25            # the presenter's follower counts are sent at most this often
 
 
@@ -63,7 +65,7 @@ class ClassroomError(ValueError):
 
 
 def empty_state() -> dict:
-    return {"version": 0, "seq": None, "pace": "lecturer", "slide": None, "demos": {}}
+    return {"version": 0, "seq": None, "pace": "lecturer", "slide": None, "demos": {}, "pins": {}}
 
 
 # -- validation and merge (shared by every store) ---------------------------------------------------
@@ -74,17 +76,18 @@ def _int(v, name, lo, hi):
 
 
 def validate_update(update: Any, demos: dict, slide_ids: list[str]) -> dict:
-    """A presenter's update, checked: {slide?, pace?, demos?: {id: {params, ui?}}, seq?}.
+    """A presenter's update, checked: {slide?, pace?, demos?: {id: {params, ui?}}, pins?: {id:
+    {plot kind: [data]}}, seq?}.
 
     ``demos`` maps demo ids to lecture.slides.Demo (their params are validated by the slide's own
     declaration, the same check as a frame request); ``slide_ids`` are the deck's slide ids."""
     from .params import ParamError
     if not isinstance(update, dict):
         raise ClassroomError("update must be an object {slide, pace, demos}")
-    unknown = set(update) - {"type", "slide", "pace", "demos", "seq"}
+    unknown = set(update) - {"type", "slide", "pace", "demos", "pins", "seq"}
     if unknown:
         raise ClassroomError(f"update has unknown fields {', '.join(sorted(unknown))[:80]}: "
-                             "allowed slide, pace, demos, seq")
+                             "allowed slide, pace, demos, pins, seq")
     out: dict = {}
     if "seq" in update:
         out["seq"] = _int(update["seq"], "seq", 0, 2 ** 53)
@@ -118,6 +121,21 @@ def validate_update(update: Any, demos: dict, slide_ids: list[str]) -> dict:
             if not isinstance(ui, dict) or len(json.dumps(ui)) > MAX_UI_BYTES:
                 raise ClassroomError(f"demos.{demo_id}.ui must be an object of at most {MAX_UI_BYTES} bytes as JSON")
             out["demos"][demo_id] = {"params": params, "ui": ui}
+    if "pins" in update:
+        # plot pins change rarely and weigh more: apart from the demos, so a slider's 60 updates a
+        # second do not carry them
+        ps = update["pins"]
+        if not isinstance(ps, dict):
+            raise ClassroomError("pins must be an object {demo id: {plot kind: [plot data, ...]}}")
+        out["pins"] = {}
+        for demo_id, pins in ps.items():
+            if demo_id not in demos:
+                raise ClassroomError(f"unknown demo {str(demo_id)[:40]!r} in pins: allowed {', '.join(demos)}")
+            if not isinstance(pins, dict) or not all(isinstance(v, list) for v in pins.values()):
+                raise ClassroomError(f"pins.{demo_id} must be an object {{plot kind: [plot data, ...]}}")
+            if len(json.dumps(pins)) > MAX_PINS_BYTES:
+                raise ClassroomError(f"pins.{demo_id} must be at most {MAX_PINS_BYTES} bytes as JSON")
+            out["pins"][demo_id] = pins
     return out
 
 
@@ -134,6 +152,9 @@ def merge_update(state: dict, update: dict) -> dict:
         new["slide"] = update["slide"]
     for demo_id, entry in update.get("demos", {}).items():
         new["demos"][demo_id] = {**entry, "v": new["version"]}
+    new.setdefault("pins", {})
+    for demo_id, pins in update.get("pins", {}).items():
+        new["pins"][demo_id] = {"pins": pins, "v": new["version"]}
     return new
 
 
@@ -141,7 +162,8 @@ def delta(state: dict, since: int) -> dict:
     """What a follower that has version ``since`` needs: everything but the unchanged demos."""
     return {"type": "state", "version": state["version"], "base": since, "seq": state["seq"],
             "pace": state["pace"], "slide": state["slide"],
-            "demos": {k: v for k, v in state["demos"].items() if v["v"] > since}}
+            "demos": {k: v for k, v in state["demos"].items() if v["v"] > since},
+            "pins": {k: v for k, v in state.get("pins", {}).items() if v["v"] > since}}
 
 
 # -- where the state lives ----------------------------------------------------------------------

@@ -175,6 +175,11 @@ def test_validate_and_merge_stamp_each_demo_with_its_version():
     s = merge_update(s, validate_update({"slide": {"id": ids[0]}}, demos, ids))
     assert s["version"] == 2 and s["demos"][DEMO]["v"] == 1 and s["slide"]["f"] == -1
     assert classroom.delta(s, 1)["demos"] == {} and DEMO in classroom.delta(s, 0)["demos"]
+    s = merge_update(s, validate_update({"pins": {DEMO: {"curve_D": [{"x": [0, 1], "y": [1, 0]}]}}}, demos, ids))
+    assert s["pins"][DEMO]["v"] == 3 and s["demos"][DEMO]["v"] == 1
+    assert classroom.delta(s, 2)["pins"] == {DEMO: s["pins"][DEMO]} and classroom.delta(s, 2)["demos"] == {}
+    with pytest.raises(ClassroomError, match="pins.ggx must be an object"):
+        validate_update({"pins": {DEMO: [1]}}, demos, ids)
     with pytest.raises(ClassroomError, match="update must be an object"):
         validate_update([1], demos, ids)
 

@@ -162,6 +162,13 @@ def test_presenter_drives_followers_detach_and_snap_back(room):
     assert np.abs(pixels(page_a) - pixels(page_b)).mean() < 1.0
     presenter.wait_for_function("(window.__pbrClassroom.counts || {}).following === 2", timeout=10000)
 
+    # a plot pin on the presenter appears on the followers' plots
+    presenter.click(f"#{DEMO} .plot-panel-curve_D button.pin")
+    for p in (page_a, page_b):
+        p.wait_for_function(f"(window.__pbrDemos.get('{DEMO}').plots.pins.curve_D || []).length === 1", timeout=10000)
+        assert p.inner_text(f"#{DEMO} .plot-panel-curve_D button.pin") == "Pin (1)"
+    assert page_a.evaluate("window.__pbrClassroom.detached") is False
+
     # a late joiner lands on the current slide with the current state
     late = open_page(room, "late", url.audience)
     late.wait_for_function(f"Reveal.getCurrentSlide().id === '{DEMO}'", timeout=10000)

@@ -21,11 +21,12 @@ class Classroom {
     this.token = sessionStorage.getItem(TOKEN_KEY);
     this.role = "follower";
     this.claiming = !!this.token;
-    this.lecturer = { version: 0, pace: "lecturer", slide: null, demos: {} };
+    this.lecturer = { version: 0, pace: "lecturer", slide: null, demos: {}, pins: {} };
     this.applied = {};        // demo id -> version of the lecturer's entry last applied
+    this.appliedPins = {};    // demo id -> version of the lecturer's pins last applied
     this.detached = false;
     this.applying = 0;        // > 0 while this module moves the deck (not the user)
-    this.queue = { slide: false, demos: new Set(), pace: null };
+    this.queue = { slide: false, demos: new Set(), pins: new Set(), pace: null };
     this.probe = {};          // presenter: demo id -> {u, v} or null
     this.seq = 0;
     this.counts = null;
@@ -96,6 +97,7 @@ class Classroom {
     this.stats.states++;
     const L = this.lecturer;
     Object.assign(L.demos, msg.demos);
+    Object.assign(L.pins, msg.pins || {});
     L.version = msg.version; L.pace = msg.pace; L.slide = msg.slide; L.seq = msg.seq;
     if (this.role === "presenter" || this.claiming) return;
     this.updateBar();
@@ -108,6 +110,10 @@ class Classroom {
     for (const [id, entry] of Object.entries(L.demos)) {
       const d = this.deck.demos.get(id);
       if (d && this.applied[id] !== entry.v) this.applyDemo(d, entry);
+    }
+    for (const [id, entry] of Object.entries(L.pins)) {
+      const d = this.deck.demos.get(id);
+      if (d && this.appliedPins[id] !== entry.v) this.applyPins(d, entry);
     }
     this.updateBar();
   }
@@ -125,11 +131,16 @@ class Classroom {
     delete params.view;
     this.applying++;
     try {
-      d.setState({ params, view, compare: ui.compare !== undefined ? ui.compare : true, pins: ui.pins || {} });
+      d.setState({ params, view, compare: ui.compare !== undefined ? ui.compare : true });
     } finally { this.applying--; }
     this.applied[d.id] = entry.v;
     this.stats.applied++;
     this.followProbe(d, ui.probe || null);
+  }
+  applyPins(d, entry) {
+    this.applying++;
+    try { d.plots.setPins(entry.pins || {}); } finally { this.applying--; }
+    this.appliedPins[d.id] = entry.v;
   }
   // the lecturer's probed pixel: the same probe request for this page's frame, and a marker
   followProbe(d, probe) {
@@ -151,8 +162,11 @@ class Classroom {
     const own = d.frameSize.bind(d);
     d.frameSize = () => { const s = own(); return SIZES.find((x) => x >= s) || SIZES[SIZES.length - 1]; };
     // "change" is emitted for the user's own changes only (never by setState)
-    d.addEventListener("change", () => {
-      if (this.role === "presenter") return this.queueDemo(d.id);
+    d.addEventListener("change", (e) => {
+      if (this.role === "presenter") {
+        if (e.detail && e.detail.name === "pins") { this.queue.pins.add(d.id); return this.flushSoon(); }
+        return this.queueDemo(d.id);
+      }
       if (!this.applying) this.detach();
     });
     d.canvas.addEventListener("mousemove", (e) => {
@@ -163,8 +177,9 @@ class Classroom {
     });
     d.canvas.addEventListener("mouseleave", () => { if (this.role === "presenter") { this.probe[d.id] = null; this.queueDemo(d.id); } });
     if (this.role === "follower" && !this.detached) {
-      const entry = this.lecturer.demos[d.id];
+      const entry = this.lecturer.demos[d.id], pins = this.lecturer.pins[d.id];
       if (entry) this.applyDemo(d, entry);
+      if (pins) this.applyPins(d, pins);
     }
   }
   onSlide() {
@@ -188,9 +203,10 @@ class Classroom {
     for (const d of this.deck.demos.values()) {
       const entry = this.lecturer.demos[d.id];
       if (entry) this.applyDemo(d, entry);
-      else if (Object.keys(d.params).length) { this.applying++; try { d.setState({ params: {}, view: d.defaults.view, pins: {} }); } finally { this.applying--; } }
+      else if (Object.keys(d.params).length) { this.applying++; try { d.setState({ params: {}, view: d.defaults.view }); } finally { this.applying--; } }
+      this.applyPins(d, this.lecturer.pins[d.id] || { pins: {}, v: 0 });
     }
-    this.applied = {};
+    this.applied = {}; this.appliedPins = {};
     if (this.lecturer.slide) this.goTo(this.lecturer.slide);
     this.applyLecturer();
     this.sendStatus();
@@ -204,7 +220,7 @@ class Classroom {
     this.layoutPhone();
     // the presenter's page is the truth: everything it shows goes out at once
     this.queue.slide = true; this.queue.pace = this.lecturer.pace || "lecturer";
-    for (const d of this.deck.demos.values()) this.queue.demos.add(d.id);
+    for (const d of this.deck.demos.values()) { this.queue.demos.add(d.id); this.queue.pins.add(d.id); }
     this.flushSoon();
     this.updateBar();
     this.speakerNotes();
@@ -231,10 +247,14 @@ class Classroom {
         const d = this.deck.demos.get(id);
         if (!d) continue;
         const s = d.getState();
-        msg.demos[id] = { params: { ...s.params, view: s.view }, ui: { compare: s.compare, pins: s.pins, probe: this.probe[id] || null } };
+        msg.demos[id] = { params: { ...s.params, view: s.view }, ui: { compare: s.compare, probe: this.probe[id] || null } };
       }
     }
-    if (this.send(msg)) { this.queue = { slide: false, demos: new Set(), pace: null }; this.stats.sent++; }
+    if (this.queue.pins.size) {
+      msg.pins = {};
+      for (const id of this.queue.pins) { const d = this.deck.demos.get(id); if (d) msg.pins[id] = d.getState().pins; }
+    }
+    if (this.send(msg)) { this.queue = { slide: false, demos: new Set(), pins: new Set(), pace: null }; this.stats.sent++; }
   }
   setPace(pace) { this.lecturer.pace = pace; this.queue.pace = pace; this.flushSoon(); this.updateBar(); }
   onCounts(c) {
