@@ -216,7 +216,11 @@
     st.host = host;
     canvas.addEventListener("mousemove", (e) => cursorAt(canvas, e));
     canvas.addEventListener("mouseleave", () => st.u && st.u.setCursor({ left: -10, top: -10 }));
-    if (window.ResizeObserver) new ResizeObserver(() => { if (st.layout) st.layout.ok = false; if (st.data) redraw(canvas); }).observe(canvas);
+    if (window.ResizeObserver) {  // the canvas's box, or its panel's (the canvas may move in it), changed
+      const ro = new ResizeObserver(() => { if (st.layout) st.layout.ok = false; if (st.data) redraw(canvas); });
+      ro.observe(canvas);
+      if (fig) ro.observe(fig);
+    }
     return host;
   }
 
