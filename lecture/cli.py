@@ -160,7 +160,7 @@ def cmd_serve(args):
     # the user's files reach the render workers through the environment; checked here first
     for _, path, var, _ in _user_files(args):
         os.environ[var] = path
-    serve(args.host, args.port)
+    serve(args.host, args.port, allow_origins=args.allow_origin)
 
 
 def main(argv=None):
@@ -198,6 +198,9 @@ def main(argv=None):
     p.add_argument("--port", type=int, default=8000)
     p.add_argument("--env", metavar="FILE.hdr", help="an HDR environment of your own for environment=file")
     p.add_argument("--normal-map", metavar="IMAGE", help="a normal map image of your own for normal_map=image")
+    p.add_argument("--allow-origin", action="append", metavar="ORIGIN",
+                   help="also accept WebSocket handshakes from this page origin, e.g. http://lecture.example:8080 "
+                        "(repeatable; by default only the lecture's own origin)")
     p.set_defaults(fn=cmd_serve)
     args = ap.parse_args(argv)
     try:

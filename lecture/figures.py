@@ -27,7 +27,7 @@ float, encoded again); numeric views (false colour, grey, normals) are averaged 
 displayed. The same inputs give the same bytes.
 
 This module imports neither moderngl nor pyvista at import time: render tasks run in processes
-that own a Renderer (lecture.workers), lobe tasks in processes that never create a GL context.
+that own a Renderer (lecture.jobs), lobe tasks in processes that never create a GL context.
 """
 from __future__ import annotations
 
@@ -541,6 +541,28 @@ def run_plot_task(task: dict) -> dict:
     return {"id": f"{task['slide']}/{name}", "files": [str(out / f) for f in files + [f"{name}.json"]]}
 
 
+def job_export(P: dict, size: int) -> bytes:
+    """The page's Export button: the supersampled figure render, as PNG bytes (in the server's
+    heavy worker, lecture.jobs.init_heavy_worker)."""
+    from . import jobs
+    return png_bytes(render_image(jobs.renderer(), P, size))
+
+
+def job_figure(task: dict) -> dict:
+    """One figure (render, sweep, grid, or a 2D plot) in a render worker (lecture.jobs)."""
+    from . import jobs
+    if task["kind"] == "plot":
+        if task["plot"] == "lobe":
+            raise RuntimeError("a lobe figure must run in a lobe worker (no GL context): job_figure_lobe")
+        return run_plot_task(task)
+    return run_render_task(jobs.renderer(), task)
+
+
+def job_figure_lobe(task: dict) -> dict:
+    """A lobe figure, in a lobe worker (pyvista; this process never creates a moderngl context)."""
+    return run_plot_task(task)
+
+
 # -- the batch ------------------------------------------------------------------------------------
 class Progress:
     """A text progress bar on stderr."""
@@ -568,7 +590,7 @@ def export(figures: list[Figure], out: Path, jobs: int | None = None, progress: 
     import multiprocessing as mp
     import os
     from concurrent.futures import ProcessPoolExecutor, as_completed
-    from . import workers
+    from . import jobs as workers  # the worker side only (lecture.jobs imports neither this module nor lecture.workers)
     out = Path(out)
     jobs = jobs or max(1, min(os.cpu_count() or 1, 4))
     order = sorted(figures, key=lambda f: -f.cost())
@@ -581,13 +603,13 @@ def export(figures: list[Figure], out: Path, jobs: int | None = None, progress: 
     try:
         futs = {}
         if rest:
-            rp = ProcessPoolExecutor(min(jobs, len(rest)), mp_context=ctx, initializer=workers._init_figure_worker)
+            rp = ProcessPoolExecutor(min(jobs, len(rest)), mp_context=ctx, initializer=workers.init_render_worker)
             pools.append(rp)
-            futs.update({rp.submit(workers.job_figure, f.task(out)): f for f in rest})
+            futs.update({rp.submit(job_figure, f.task(out)): f for f in rest})
         if lobes:
-            lp = ProcessPoolExecutor(1, mp_context=ctx, initializer=workers._init_lobe_worker)
+            lp = ProcessPoolExecutor(1, mp_context=ctx, initializer=workers.init_lobe_worker)
             pools.append(lp)
-            futs.update({lp.submit(workers.job_figure_lobe, f.task(out)): f for f in lobes})
+            futs.update({lp.submit(job_figure_lobe, f.task(out)): f for f in lobes})
         for fut in as_completed(futs):
             f = futs[fut]
             try:

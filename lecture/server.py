@@ -1,17 +1,22 @@
 """The web app: the deck page, its assets (served locally, no CDN), the WebSocket that streams
-demo frames, and HTTP endpoints for stills, exports, textures and plots.
+demo frames, and HTTP endpoints for stills, exports, textures, plots and /metrics.
 
-The server process does no GL: every render happens in a worker process (lecture.workers).
-Per connection and per demo, only the newest request is kept (latest-wins); a bad message gets an
-error on its own socket and nothing else is disturbed.
+The server process does no GL: every render happens in a worker process (lecture.workers runs
+lecture.jobs). Every request goes through one scheduler (lecture.scheduler): a bounded number per
+connection, latest wins per slot, round-robin across connections, identical requests rendered
+once and sent to every waiter, a byte-bounded frame cache. A bad message gets an error naming
+what is wrong on its own socket, and nothing else is disturbed.
 """
 from __future__ import annotations
 
 import asyncio
 import html
 import json
+import logging
 import os
 import struct
+import time
+from collections import OrderedDict, deque
 from contextlib import asynccontextmanager
 from pathlib import Path
 
@@ -22,7 +27,9 @@ from fastapi.staticfiles import StaticFiles
 from . import __version__
 from .params import ParamError
 from .slides import SLIDES_DIR, SlideError, load_deck
-from . import workers
+from . import figures, jobs, workers
+from .metrics import Metrics, event, setup_logging
+from .scheduler import BUSY_DRAFT_SIZE, Client, Job, Refused, Scheduler, params_key
 
 ROOT = Path(__file__).resolve().parent.parent
 WEB = Path(__file__).resolve().parent / "web"
@@ -62,25 +69,44 @@ def _query_params(request: Request) -> dict:
     return {k: v for k, v in request.query_params.items() if k not in skip}
 
 
-def create_app(render_workers: int | None = None, warm: bool = True) -> FastAPI:
+def create_app(render_workers: int | None = None, warm: bool = True, spares: int = 1,
+               allow_origins: list[str] | None = None, cache_mb: int | None = None) -> FastAPI:
     n = render_workers or int(os.environ.get("PBR_RENDER_WORKERS", "2"))
-    render_pool = workers.Pool("render", n, workers._init_render_worker)
-    lobe_pool = workers.Pool("lobe", 1, workers._init_lobe_worker)
+    render_pool = workers.Pool("render", n, jobs.init_render_worker, spares=spares, deadline=LIVE_DEADLINE_S)
+    lobe_pool = workers.Pool("lobe", 1, jobs.init_lobe_worker, spares=spares, deadline=LOBE_DEADLINE_S)
+    # exports, textures: one worker at a lower priority, started on first use, no spare
+    heavy_pool = workers.Pool("heavy", 1, jobs.init_heavy_worker, spares=0, deadline=HEAVY_DEADLINE_S)
+    metrics = Metrics()
+    cache_mb = cache_mb if cache_mb is not None else int(os.environ.get("PBR_CACHE_MB", "64"))
+    scheduler = Scheduler({"render": render_pool, "lobe": lobe_pool, "heavy": heavy_pool},
+                          cache_bytes=cache_mb << 20, metrics=metrics)
+    origins = set(allow_origins if allow_origins is not None else
+                  filter(None, os.environ.get("PBR_ALLOW_ORIGINS", "").split(",")))
+    sessions: set = set()
 
     @asynccontextmanager
     async def lifespan(app):
+        setup_logging()
         load_deck(SLIDES_DIR)  # a bad slide fails the start, naming its file and field
         if warm:
             loop = asyncio.get_running_loop()
             await loop.run_in_executor(None, render_pool.warm)
             # the lobe worker starts in the background; the deck is usable at once
             loop.run_in_executor(None, lobe_pool.warm)
+        event("started", render_workers=n, spares=spares, cache_mb=cache_mb, pid=os.getpid())
         yield
-        for pool in (render_pool, lobe_pool):
+        scheduler.cancel_all()
+        for s in list(sessions):
+            s.close()
+        for pool in (render_pool, lobe_pool, heavy_pool):
             pool.shutdown()
+        event("stopped", pid=os.getpid())
 
-    app = FastAPI(title="PBR Lecture", version=__version__, lifespan=lifespan)
-    app.state.render_pool, app.state.lobe_pool = render_pool, lobe_pool
+    app = FastAPI(title="PBR Lecture", version=__version__, lifespan=lifespan,
+                  docs_url=None, redoc_url=None, openapi_url=None)
+    app.add_middleware(HeadAsGet)
+    app.state.render_pool, app.state.lobe_pool, app.state.heavy_pool = render_pool, lobe_pool, heavy_pool
+    app.state.scheduler, app.state.metrics, app.state.sessions = scheduler, metrics, sessions
     app.mount("/static", StaticFiles(directory=WEB), name="static")
     for pkg in ("reveal.js", "katex"):
         d = NODE_MODULES / pkg / "dist"
@@ -105,29 +131,36 @@ def create_app(render_workers: int | None = None, warm: bool = True) -> FastAPI:
 
     @app.get("/api/texture/{name}.png")
     async def texture(name: str, size: int = 256):
-        """The procedural brick wall's maps (albedo, roughness, metalness, normal, height)."""
-        from . import textures
-        if name not in TEXTURES:
-            raise HTTPException(404, f"unknown texture {name[:40]!r}: allowed {', '.join(TEXTURES)}")
+        """The procedural brick wall's maps (albedo, roughness, metalness, normal, height): all
+        five of a size made at once in the heavy worker, kept in the byte-bounded cache."""
+        if name not in jobs.TEXTURES:
+            raise HTTPException(404, f"unknown texture {name[:40]!r}: allowed {', '.join(jobs.TEXTURES)}")
         if not 16 <= size <= 1024:
             raise HTTPException(400, f"size={size} is not allowed: from 16 to 1024")
-        data = await asyncio.get_running_loop().run_in_executor(None, _texture_png, name, size)
-        return Response(data, media_type="image/png")
+        maps = await _http_job(scheduler, Job(("textures",), ("textures", size), "heavy", jobs.job_textures,
+                                              (size,), kind="texture"))
+        return Response(maps[name], media_type="image/png")
 
     @app.get("/healthz")
     async def healthz():
-        return {"ok": True, "version": __version__, "render_restarts": render_pool.restarts}
+        return {"ok": True, "version": __version__, "pid": os.getpid(), "render_restarts": render_pool.restarts,
+                "lobe_restarts": lobe_pool.restarts, "clients": len(sessions),
+                "warm": render_pool.warmed() and lobe_pool.warmed(),
+                "workers": {p.name: [w.pid() for w in list(p.active) if w.ready()] for p in (render_pool, lobe_pool)}}
+
+    @app.get("/metrics")
+    async def metrics_route():
+        return Response(metrics.render(scheduler, len(sessions)), media_type=Metrics.CONTENT_TYPE)
 
     async def _http_frame(view: str, request: Request, fmt: str, default_size: int, max_size: int):
         try:
             demo = _demo(view)
-            size = int(request.query_params.get("size", default_size))
-            if not MIN_SIZE <= size <= max_size:
-                raise BadRequest(f"size={size} is not allowed: from {MIN_SIZE} to {max_size}")
+            size = _query_int(request, "size", default_size, MIN_SIZE, max_size)
             P = demo.validate(_query_params(request))
         except (BadRequest, ParamError, ValueError) as e:
             raise HTTPException(400, str(e))
-        meta, data = await render_pool.run(workers.job_frame, P, size, fmt)
+        meta, data = await _http_job(scheduler, Job(("still",), ("frame", params_key(P), size, fmt, FRAME_QUALITY),
+                                                    "render", jobs.job_frame, (P, size, fmt, FRAME_QUALITY)))
         return Response(data, media_type="image/jpeg" if fmt == "jpeg" else "image/png",
                         headers={"X-Scale-Max": str(meta["scale_max"] or ""), "Cache-Control": "no-store"})
 
@@ -139,22 +172,29 @@ def create_app(render_workers: int | None = None, warm: bool = True) -> FastAPI:
     @app.get("/api/export/{view}.png")
     async def export(view: str, request: Request):
         """The demo as it is on screen, at high resolution, as PNG: the same supersampled render
-        as `pbr-lecture figures` (lecture.figures.render_image), in a render worker."""
+        as `pbr-lecture figures` (lecture.figures.render_image), in the heavy worker (nice 10:
+        an export never delays a live frame)."""
         try:
             demo = _demo(view)
-            size = int(request.query_params.get("size", 2048))
-            if not MIN_SIZE <= size <= MAX_EXPORT:
-                raise BadRequest(f"size={size} is not allowed: from {MIN_SIZE} to {MAX_EXPORT}")
+            size = _query_int(request, "size", 2048, MIN_SIZE, MAX_EXPORT)
             P = demo.validate(_query_params(request))
         except (BadRequest, ParamError, ValueError) as e:
             raise HTTPException(400, str(e))
-        data = await render_pool.run(workers.job_export, P, size)
+        data = await _http_job(scheduler, Job(("export",), ("export", params_key(P), size), "heavy",
+                                              figures.job_export, (P, size), kind="export"))
         return Response(data, media_type="image/png", headers={"Cache-Control": "no-store"})
 
     @app.websocket("/ws")
     async def ws_endpoint(ws: WebSocket):
+        origin = ws.headers.get("origin")
+        if not _origin_allowed(origin, ws.headers.get("host"), origins):
+            metrics.refused.labels("origin").inc()
+            event("ws_refused", level=logging.WARNING, origin=origin[:100], reason="origin not allowed")
+            await ws.close(code=1008, reason="origin not allowed")
+            return
         await ws.accept()
-        session = Session(ws, render_pool, lobe_pool)
+        session = Session(ws, scheduler, metrics)
+        sessions.add(session)
         try:
             while True:
                 message = await ws.receive()
@@ -163,13 +203,96 @@ def create_app(render_workers: int | None = None, warm: bool = True) -> FastAPI:
                 if message.get("text") is not None:
                     await session.on_message(message["text"])
                 else:
-                    await session.error("binary messages are not accepted: send JSON text")
+                    session.error("binary messages are not accepted: send JSON text")
+                await asyncio.sleep(0)  # one message, then the other sockets' turn (a flood never holds the loop)
         except (WebSocketDisconnect, RuntimeError):
             pass
         finally:
+            sessions.discard(session)
             session.close()
 
     return app
+
+
+LIVE_DEADLINE_S = 3.0    # a frame, probe or plot job past this: its render worker is hung
+LOBE_DEADLINE_S = 10.0
+HEAVY_DEADLINE_S = 300.0
+MAX_DIGITS = 20          # a JSON number longer than this is refused before it is converted
+MAX_DEPTH = 16           # JSON nesting
+RATE, BURST = 400.0, 400.0  # messages per second per socket (token bucket); more are coalesced
+
+
+def _query_int(request: Request, key: str, default: int, lo: int, hi: int) -> int:
+    raw = request.query_params.get(key)
+    if raw is None:
+        return default
+    if len(raw) > MAX_DIGITS or not raw.lstrip("-").isdigit():
+        raise BadRequest(f"{key}={raw[:20]!r} is not allowed: an integer from {lo} to {hi}")
+    v = int(raw)
+    if not lo <= v <= hi:
+        raise BadRequest(f"{key}={v} is not allowed: from {lo} to {hi}")
+    return v
+
+
+def _origin_allowed(origin: str | None, host: str | None, allowed: set) -> bool:
+    """No Origin (not a browser: tests, curl, the bench) or the page's own origin; others only
+    when named with --allow-origin (a page a student visits must not drive their lecture)."""
+    if origin is None:
+        return True
+    if origin in allowed or "*" in allowed:
+        return True
+    from urllib.parse import urlsplit
+    try:
+        return bool(host) and urlsplit(origin).netloc.lower() == host.lower()
+    except ValueError:
+        return False
+
+
+class HttpClient(Client):
+    """One HTTP request as a connection of its own in the scheduler's round-robin."""
+
+    def __init__(self):
+        super().__init__()
+        self.future = asyncio.get_running_loop().create_future()
+
+    def deliver(self, job, result, error, busy):
+        if not self.future.done():
+            if error is not None:
+                self.future.set_exception(error)
+            else:
+                self.future.set_result(result)
+
+
+async def _http_job(scheduler: Scheduler, job: Job):
+    c = HttpClient()
+    scheduler.add(c)
+    try:
+        scheduler.submit(c, job)
+        return await c.future
+    except workers.WorkerFailed as e:
+        raise HTTPException(503, str(e))
+    finally:
+        scheduler.remove(c)
+
+
+class HeadAsGet:
+    """HEAD is answered wherever GET is: routed as GET, the body left out (the headers, with
+    the body's length, stay)."""
+
+    def __init__(self, app):
+        self.app = app
+
+    async def __call__(self, scope, receive, send):
+        if scope["type"] != "http" or scope["method"] != "HEAD":
+            return await self.app(scope, receive, send)
+
+        async def send_head(message):
+            if message["type"] == "http.response.body":
+                if not message.get("more_body", False):
+                    await send({"type": "http.response.body", "body": b"", "more_body": False})
+                return
+            await send(message)
+        await self.app({**scope, "method": "GET"}, receive, send_head)
 
 
 class CachedStaticFiles(StaticFiles):
@@ -181,145 +304,247 @@ class CachedStaticFiles(StaticFiles):
         return response
 
 
-class Session:
-    """One page's socket: validation, latest-wins per (demo, message type), replies."""
+class _TooLong(ValueError):
+    pass
 
-    def __init__(self, ws: WebSocket, render_pool, lobe_pool):
-        self.ws, self.render_pool, self.lobe_pool = ws, render_pool, lobe_pool
-        self.pending: dict[tuple, dict] = {}
-        self.tasks: dict[tuple, asyncio.Task] = {}
-        self.send_lock = asyncio.Lock()
-        self.closed = False
-        self.frames_idle = asyncio.Event()  # plots wait while a frame renders: frames first
-        self.frames_idle.set()
-        self.frames_running = 0
 
-    async def error(self, message: str, msg: dict | None = None):
+def _bounded_int(s: str):
+    if len(s) > MAX_DIGITS:
+        raise _TooLong(f"a number written with {len(s)} digits: at most {MAX_DIGITS} are allowed")
+    return int(s)
+
+
+def _bounded_float(s: str):
+    if len(s) > 2 * MAX_DIGITS + 8:
+        raise _TooLong(f"a number written with {len(s)} characters: at most {2 * MAX_DIGITS + 8} are allowed")
+    return float(s)
+
+
+def _depth(text: str) -> int:
+    """The deepest nesting of [ and { outside strings."""
+    depth = best = 0
+    in_str = esc = False
+    for ch in text:
+        if in_str:
+            if esc:
+                esc = False
+            elif ch == "\\":
+                esc = True
+            elif ch == '"':
+                in_str = False
+        elif ch == '"':
+            in_str = True
+        elif ch in "[{":
+            depth += 1
+            best = max(best, depth)
+        elif ch in "]}":
+            depth -= 1
+    return best
+
+
+def parse_message(text: str) -> dict:
+    """A WebSocket message as a dict, or BadRequest naming what is wrong: too large, not UTF-8
+    (the bad byte and its offset), nested too deeply, a number too long to convert, not JSON."""
+    if len(text) > MAX_MESSAGE:
+        raise BadRequest(f"message of {len(text)} bytes is too large: at most {MAX_MESSAGE}")
+    if not text.isascii():
+        try:
+            text.encode("utf-8")
+        except UnicodeEncodeError as e:
+            bad = text[e.start]
+            byte = ord(bad) - 0xDC00 if 0xDC80 <= ord(bad) <= 0xDCFF else None
+            offset = len(text[:e.start].encode("utf-8", "surrogateescape"))
+            what = f"byte 0x{byte:02X}" if byte is not None else f"character U+{ord(bad):04X}"
+            raise BadRequest(f"message is not valid UTF-8: {what} at byte {offset}; send JSON text in UTF-8")
+    if text.count("[") + text.count("{") > MAX_DEPTH:
+        d = _depth(text)
+        if d > MAX_DEPTH:
+            raise BadRequest(f"message is nested too deeply: {d} levels of arrays/objects, at most {MAX_DEPTH}")
+    try:
+        msg = json.loads(text, parse_int=_bounded_int, parse_float=_bounded_float)
+    except _TooLong as e:
+        raise BadRequest(f"message has {e}") from None
+    except RecursionError:
+        raise BadRequest(f"message is nested too deeply: at most {MAX_DEPTH} levels") from None
+    except json.JSONDecodeError as e:
+        raise BadRequest(f"message is not valid JSON: {e.msg} at character {e.pos}") from None
+    except ValueError as e:  # e.g. a number Python refuses
+        raise BadRequest(f"message is not valid JSON: {str(e)[:80]}") from None
+    if not isinstance(msg, dict):
+        raise BadRequest("message must be a JSON object {type, view, seq, params}")
+    return msg
+
+
+class Session(Client):
+    """One page's socket: validation, then its requests to the scheduler (latest wins per slot,
+    at most MAX_OUTSTANDING at once), its replies through its own sender (latest wins per slot:
+    a slow page gets the newest reply when it can take it, never a backlog, and never holds up
+    another page), and a rate limit on what it may send."""
+
+    def __init__(self, ws: WebSocket, scheduler: Scheduler, metrics: Metrics | None = None):
+        super().__init__()
+        self.ws, self.scheduler, self.metrics = ws, scheduler, metrics
+        self.outbox: OrderedDict[tuple, tuple[bool, object]] = OrderedDict()
+        self.errors: deque = deque(maxlen=16)
+        self.wake = asyncio.Event()
+        self.tokens, self.t_tokens = BURST, time.monotonic()
+        self.dropped, self.deferred, self.limit_told = 0, None, 0.0
+        scheduler.add(self)
+        self.sender = asyncio.get_running_loop().create_task(self._send_loop())
+
+    # -- replies -----------------------------------------------------------------------------------
+    def error(self, message: str, msg: dict | None = None):
         out = {"type": "error", "message": message}
         if isinstance(msg, dict):
             for k in ("view", "seq", "type"):
                 if k in msg and isinstance(msg[k], (str, int)) and not isinstance(msg[k], bool):
                     out["request_" + k if k == "type" else k] = msg[k] if not isinstance(msg[k], str) else msg[k][:64]
-        await self.send_text(out)
+        self.errors.append(json.dumps(out))
+        self.wake.set()
 
-    async def send_text(self, obj):
-        if self.closed:
-            return
-        async with self.send_lock:
-            await self.ws.send_text(json.dumps(obj))
+    def _post(self, slot, binary: bool, payload):
+        self.outbox.pop(slot, None)
+        self.outbox[slot] = (binary, payload)
+        self.wake.set()
 
-    async def send_binary(self, header: dict, data: bytes):
-        if self.closed:
-            return
-        h = json.dumps(header).encode()
-        async with self.send_lock:
-            await self.ws.send_bytes(struct.pack("<I", len(h)) + h + data)
+    def deliver(self, job: Job, result, error, busy: bool):
+        info = job.info
+        if error is not None:
+            return self.error(f"{info['type']} failed: {type(error).__name__}: {error}", info)
+        base = {"type": info["type"], "view": info["view"], "seq": info["seq"]}
+        if info["type"] == "frame":
+            meta, data = result
+            h = json.dumps({**base, **meta, "slot": info["slot"], "busy": busy}).encode()
+            self._post(job.slot, True, (struct.pack("<I", len(h)) + h, data))
+            if self.metrics is not None:
+                self.metrics.frame_sent()
+        elif info["type"] == "probe":
+            self._post(job.slot, False, json.dumps({**base, **result}))
+        elif info["type"] == "plot":
+            head = json.dumps({**base, "plot": info["plot"]})
+            self._post(job.slot, False, head[:-1] + ', "data": ' + result + "}")
+        else:
+            data, pick = result
+            h = json.dumps({**base, "pick": pick}).encode()
+            self._post(job.slot, True, (struct.pack("<I", len(h)) + h, data))
+
+    async def _send_loop(self):
+        try:
+            while not self.closed:
+                await self.wake.wait()
+                self.wake.clear()
+                while (self.errors or self.outbox) and not self.closed:
+                    if self.errors:
+                        await self.ws.send_text(self.errors.popleft())
+                        continue
+                    _, (binary, payload) = self.outbox.popitem(last=False)
+                    if binary:
+                        await self.ws.send_bytes(payload[0] + payload[1])
+                    else:
+                        await self.ws.send_text(payload)
+        except (WebSocketDisconnect, RuntimeError, OSError):
+            self.closed = True
+        except asyncio.CancelledError:
+            pass
+
+    # -- requests ----------------------------------------------------------------------------------
+    def _rate_ok(self) -> bool:
+        now = time.monotonic()
+        self.tokens = min(BURST, self.tokens + (now - self.t_tokens) * RATE)
+        self.t_tokens = now
+        if self.tokens >= 1:
+            self.tokens -= 1
+            return True
+        return False
 
     async def on_message(self, text: str):
-        if len(text) > MAX_MESSAGE:
-            return await self.error(f"message of {len(text)} bytes is too large: at most {MAX_MESSAGE}")
+        if not self._rate_ok():
+            # a flood: coalesced to its newest message, sent on when the limit allows
+            if self.deferred is None:
+                asyncio.get_running_loop().call_later(1.0 / RATE + 0.05, self._replay)
+            self.deferred = text
+            self.dropped += 1
+            now = time.monotonic()
+            if now - self.limit_told > 1.0:
+                self.limit_told = now
+                if self.metrics is not None:
+                    self.metrics.refused.labels("rate").inc(self.dropped)
+                self.error(f"too many messages: at most {RATE:g} a second per connection; "
+                           f"{self.dropped} were coalesced (only the newest is served)")
+                self.dropped = 0
+            return
         try:
-            msg = json.loads(text)
-        except (json.JSONDecodeError, RecursionError):
-            return await self.error("message is not valid JSON")
-        if not isinstance(msg, dict):
-            return await self.error("message must be a JSON object {type, view, seq, params}")
+            msg = parse_message(text)
+        except BadRequest as e:
+            return self.error(str(e))
         try:
-            kind = msg.get("type", "frame")
-            if kind not in MESSAGE_TYPES:
-                raise BadRequest(f"type={str(kind)[:20]!r} is not allowed: one of {', '.join(MESSAGE_TYPES)}")
-            demo = _demo(msg.get("view"))
-            seq = _int(msg, "seq", 0, 2 ** 53)
-            P = demo.validate(msg.get("params", {}))
-            job = {"type": kind, "view": msg["view"], "seq": seq, "P": P}
-            if kind == "frame":
-                job["size"] = _int(msg, "size", MIN_SIZE, MAX_SIZE, 512)
-                draft = msg.get("draft", False)
-                if not isinstance(draft, bool):
-                    raise BadRequest(f"draft={str(draft)[:20]!r} is not allowed: true or false")
-                job["quality"] = DRAFT_QUALITY if draft else FRAME_QUALITY
-                slot = msg.get("slot", "main")
-                if slot not in ("main", "compare"):
-                    raise BadRequest(f"slot={str(slot)[:20]!r} is not allowed: main or compare")
-                job["slot"] = slot
-            elif kind == "probe":
-                job["size"] = _int(msg, "size", MIN_SIZE, MAX_SIZE, 512)
-                job["x"] = _int(msg, "x", 0, job["size"] - 1)
-                job["y"] = _int(msg, "y", 0, job["size"] - 1)
-            elif kind == "plot":
-                plot = msg.get("plot")
-                if plot not in demo.plots or plot == "lobe":
-                    raise BadRequest(f"plot={str(plot)[:20]!r} is not allowed here: one of "
-                                     f"{', '.join(p for p in demo.plots if p != 'lobe') or 'none'}")
-                job["plot"] = plot
-                job["options"] = _plot_options(msg.get("options", {}), P)
-            else:
-                job["options"] = _lobe_options(msg.get("options", {}), P)
+            job = self._job(msg)
+            self.scheduler.submit(self, job)
+        except Refused as e:
+            if self.metrics is not None:
+                self.metrics.refused.labels("outstanding").inc()
+            return self.error(str(e), msg)
         except (BadRequest, ParamError, SlideError) as e:
-            return await self.error(str(e), msg)
+            return self.error(str(e), msg)
         except Exception as e:  # noqa: BLE001 - never let one message take the socket down
-            return await self.error(f"bad message: {type(e).__name__}", msg)
-        key = (job["type"], job["view"], job.get("plot") or job.get("slot"))
-        self.pending[key] = job  # latest wins: an older pending request is dropped
-        if key not in self.tasks:
-            self.tasks[key] = asyncio.create_task(self._drain(key))
+            return self.error(f"bad message: {type(e).__name__}: {str(e)[:120]}", msg)
 
-    async def _drain(self, key):
-        try:
-            while key in self.pending and not self.closed:
-                job = self.pending.pop(key)
-                try:
-                    await self._serve(job)
-                except (WebSocketDisconnect, RuntimeError):
-                    self.closed = True
-                except Exception as e:  # noqa: BLE001 - a failed job is reported, the socket lives on
-                    await self.error(f"{job['type']} failed: {type(e).__name__}: {e}", job)
-        finally:
-            self.tasks.pop(key, None)
+    def _replay(self):
+        text, self.deferred = self.deferred, None
+        if text is not None and not self.closed:
+            self.tokens = max(self.tokens, 1.0)
+            asyncio.get_running_loop().create_task(self.on_message(text))
 
-    async def _serve(self, job):
-        base = {"type": job["type"], "view": job["view"], "seq": job["seq"]}
-        if job["type"] == "frame":
-            self.frames_running += 1
-            self.frames_idle.clear()
-            try:
-                meta, data = await self.render_pool.run(workers.job_frame, job["P"], job["size"], "jpeg",
-                                                    job["quality"])
-            finally:
-                self.frames_running -= 1
-                if not self.frames_running:
-                    self.frames_idle.set()
-            await self.send_binary({**base, **meta, "slot": job["slot"]}, data)
-        elif job["type"] == "probe":
-            out = await self.render_pool.run(workers.job_probe, job["P"], job["size"], job["x"], job["y"])
-            await self.send_text({**base, **out})
-        elif job["type"] == "plot":
-            # plot data is numpy and takes under a millisecond: the render workers compute it
-            # (a process of its own for it measured slower: one more process sharing two cores),
-            # after this page's frame in flight, so the two never compete for the cores
-            await self.frames_idle.wait()
-            out = await self.render_pool.run(workers.job_plot, job["plot"], job["P"], job["options"])
-            await self.send_text({**base, "plot": job["plot"], "data": out})
-        else:
-            data, pick = await self.lobe_pool.run(workers.job_lobe, job["P"], job["options"])
-            await self.send_binary({**base, "pick": pick}, data)
+    def _job(self, msg: dict) -> Job:
+        kind = msg.get("type", "frame")
+        if kind not in MESSAGE_TYPES:
+            raise BadRequest(f"type={str(kind)[:20]!r} is not allowed: one of {', '.join(MESSAGE_TYPES)}")
+        demo = _demo(msg.get("view"))
+        seq = _int(msg, "seq", 0, 2 ** 53)
+        P = demo.validate(msg.get("params", {}))
+        info = {"type": kind, "view": msg["view"], "seq": seq}
+        pk = params_key(P)
+        if kind == "frame":
+            size = _int(msg, "size", MIN_SIZE, MAX_SIZE, 512)
+            draft = msg.get("draft", False)
+            if not isinstance(draft, bool):
+                raise BadRequest(f"draft={str(draft)[:20]!r} is not allowed: true or false")
+            quality = DRAFT_QUALITY if draft else FRAME_QUALITY
+            slot = msg.get("slot", "main")
+            if slot not in ("main", "compare"):
+                raise BadRequest(f"slot={str(slot)[:20]!r} is not allowed: main or compare")
+            info["slot"] = slot
+
+            def frame_job(size):
+                return Job(("frame", info["view"], slot), ("frame", pk, size, "jpeg", quality), "render",
+                           jobs.job_frame, (P, size, "jpeg", quality), kind="frame", draft=draft, info=info,
+                           shrink=lambda j: frame_job(min(size, BUSY_DRAFT_SIZE)))
+            return frame_job(size)
+        if kind == "probe":
+            size = _int(msg, "size", MIN_SIZE, MAX_SIZE, 512)
+            x, y = _int(msg, "x", 0, size - 1), _int(msg, "y", 0, size - 1)
+            return Job(("probe", info["view"]), ("probe", pk, size, x, y), "render", jobs.job_probe,
+                       (P, size, x, y), kind="probe", info=info)
+        if kind == "plot":
+            plot = msg.get("plot")
+            if plot not in demo.plots or plot == "lobe":
+                raise BadRequest(f"plot={str(plot)[:20]!r} is not allowed here: one of "
+                                 f"{', '.join(p for p in demo.plots if p != 'lobe') or 'none'}")
+            info["plot"] = plot
+            options = _plot_options(msg.get("options", {}), P)
+            return Job(("plot", info["view"], plot), ("plot", plot, pk, json.dumps(options, sort_keys=True)),
+                       "render", jobs.job_plot, (plot, P, options), kind="plot", info=info)
+        options = _lobe_options(msg.get("options", {}), P)
+        return Job(("lobe", info["view"]), ("lobe", pk, json.dumps(options, sort_keys=True)), "lobe",
+                   jobs.job_lobe, (P, options), kind="lobe", info=info)
 
     def close(self):
         self.closed = True
-        for t in self.tasks.values():
-            t.cancel()
+        self.scheduler.remove(self)
+        self.sender.cancel()
 
 
-TEXTURES = ("albedo", "roughness", "metalness", "normal", "height")
-
-
-def _texture_png(name: str, size: int) -> bytes:
-    import io
-    from PIL import Image
-    from . import textures
-    buf = io.BytesIO()
-    Image.fromarray(textures.to_uint8(textures.generate(name, size))).save(buf, format="PNG")
-    return buf.getvalue()
+TEXTURES = jobs.TEXTURES
 
 
 def _plot_options(o, P) -> dict:
@@ -422,10 +647,40 @@ BOOT = """(() => {
 })();"""
 
 
-def serve(host: str = "127.0.0.1", port: int = 8000):
+def serve(host: str = "127.0.0.1", port: int = 8000, allow_origins: list[str] | None = None):
+    """Ctrl-C or SIGTERM stop the server and its workers without a traceback (uvicorn handles
+    both; the workers ignore them and are stopped by the server)."""
     import uvicorn
+    from .net import HttpProtocol, WebSocketProtocol
     print(f"PBR Lecture {__version__}: http://{host}:{port}/  (Ctrl-C stops)", flush=True)
     # frames up to 1 MiB reach the app, which answers anything over MAX_MESSAGE with a clear error
     # on the same socket; only beyond that does the WebSocket layer itself close the connection
-    uvicorn.run(create_app(), host=host, port=port, log_level="warning", ws_max_size=1 << 20)
+    config = uvicorn.Config(create_app(allow_origins=allow_origins), host=host, port=port, log_level="warning",
+                            ws_max_size=1 << 20, http=HttpProtocol, ws=WebSocketProtocol,
+                            timeout_graceful_shutdown=3)
+    _Server(config).run()
     print("PBR Lecture stopped.", flush=True)
+
+
+def _uvicorn_server():
+    import contextlib
+    import signal
+    import uvicorn
+
+    class Server(uvicorn.Server):
+        @contextlib.contextmanager
+        def capture_signals(self):
+            """As uvicorn's, except that the signal is not raised again once the server has
+            stopped (uvicorn does, so SIGINT ends in a KeyboardInterrupt traceback): Ctrl-C and
+            SIGTERM end in a clean exit."""
+            old = {s: signal.signal(s, self.handle_exit) for s in (signal.SIGINT, signal.SIGTERM)}
+            try:
+                yield
+            finally:
+                for s, h in old.items():
+                    signal.signal(s, h)
+    return Server
+
+
+def _Server(config):
+    return _uvicorn_server()(config)

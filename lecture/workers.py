@@ -1,196 +1,223 @@
-"""Worker processes: the server process never touches GL or VTK.
+"""Worker pools: the server process never touches GL or VTK (the jobs are in lecture.jobs).
 
-- render workers own a moderngl EGL context each (lecture.render.Renderer, created in the
-  worker's main thread, used only there): frames, probes, and 2D plot data (numpy);
-- the lobe worker owns pyvista/VTK (its own process: VTK and moderngl EGL break each other).
-
-A worker that dies (killed, crashed) makes its pool broken; the pool is rebuilt and the request
-retried once, so the client's next request is served.
+Each worker is a process of its own (a one-process executor), so a worker that dies breaks only
+itself. Every pool keeps a warm spare, started and initialised (EGL context made, programs
+compiled) ahead of need: a worker that dies (SIGKILL, a crash) or hangs (SIGSTOP, a stuck driver:
+its job passes the pool's deadline) is killed, the spare takes its place at once, the job is
+retried there, and a new spare starts in the background. Frames flow again within one job's time
+instead of a process start (about a second).
 """
 from __future__ import annotations
 
 import asyncio
 import multiprocessing as mp
 import os
+import signal
+import threading
 import time
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 
-_renderer = None
+from . import jobs
+from .jobs import job_frame, job_lobe, job_pid, job_plot, job_probe  # noqa: F401 - the jobs, by their old names
+
+_init_render_worker = jobs.init_render_worker
+_init_lobe_worker = jobs.init_lobe_worker
 
 
-def _exit_with_parent():
-    """Workers end when the server does, even if it was killed without a chance to stop them.
-    Ctrl-C goes to the whole process group: the server handles it and stops its workers, which
-    ignore it themselves (no traceback from each of them)."""
-    import signal
-    import threading
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
-    parent = os.getppid()
-
-    def watch():
-        while True:
-            time.sleep(1.0)
-            if os.getppid() != parent:
-                os._exit(0)
-    threading.Thread(target=watch, daemon=True, name="parent-watch").start()
+class WorkerFailed(RuntimeError):
+    pass
 
 
-def _init_render_worker():
-    global _renderer
-    _exit_with_parent()
-    from .render import Renderer
-    _renderer = Renderer()
-    if os.environ.get("PBR_ENV_FILE"):
-        _renderer.load_environment(os.environ["PBR_ENV_FILE"])
-    if os.environ.get("PBR_NORMAL_MAP_FILE"):
-        _renderer.load_normal_map(os.environ["PBR_NORMAL_MAP_FILE"])
-    from . import plots
-    plots.warm()  # the plots' cached tables (directional albedo) are built before the first request
-    # compile every program variant the slides start with (and their other views) up front:
-    # the first frame of a slide must not wait for a shader compile
-    from .slides import SLIDES_DIR, load_deck
-    seen = set()
-    for s in load_deck(SLIDES_DIR):
-        if s.demo is None:
-            continue
-        for view in s.demo.views:
-            P = s.demo.validate({"view": view})
-            key = tuple(sorted((k, str(v)) for k, v in P.items() if k in ("view", "display", "tonemap", "encoding", "shape", "lighting", "normal_map")))
-            if key not in seen:
-                seen.add(key)
-                try:
-                    _renderer.render(P, 16)
-                except Exception:  # noqa: BLE001 - a warm-up failure shows up on the real request
-                    pass
+class Worker:
+    """One process, started now (with SIGINT and SIGTERM blocked, which it inherits: a Ctrl-C
+    while it still starts must not interrupt it; it ignores both once running)."""
 
+    def __init__(self, initializer):
+        old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+        try:
+            self.executor = ProcessPoolExecutor(1, mp_context=mp.get_context("spawn"), initializer=initializer)
+            self._pid = self.executor.submit(job_pid)
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        self.started = time.monotonic()
 
+    def pid(self, timeout: float | None = None) -> int:
+        return self._pid.result(timeout)
 
-def _jpeg(img, quality=88) -> bytes:
-    import simplejpeg
-    # 4:2:0 chroma halves the bytes to encode, send and decode; the ball's shading is smooth
-    return simplejpeg.encode_jpeg(img, quality=quality, colorspace="RGBX", colorsubsampling="420")
+    def ready(self) -> bool:
+        return self._pid.done() and self._pid.exception() is None
 
-
-def job_frame(P: dict, size: int, fmt: str = "jpeg", quality: int = 90) -> tuple[dict, bytes]:
-    from .display import resolve_display, resolve_scale
-    t0 = time.perf_counter()
-    img = _renderer.render(P, size)
-    mode = resolve_display(P)
-    meta = {"display": mode, "scale_max": _renderer.last_scale if mode in (2, 3) else None,
-            "log_scale": P["log_scale"], "size": size}
-    if fmt == "png":
-        import io
-        from PIL import Image
-        buf = io.BytesIO()
-        Image.fromarray(img[..., :3].copy()).save(buf, format="PNG")
-        data = buf.getvalue()
-    else:
-        data = _jpeg(img, quality)
-    meta["render_ms"] = (time.perf_counter() - t0) * 1e3
-    return meta, data
-
-
-def job_probe(P: dict, size: int, x: int, y: int) -> dict:
-    return _renderer.probe(P, size, x, y)
-
-
-def job_plot(kind: str, P: dict, options: dict) -> dict:
-    from . import plots
-    return plots.plot_data(kind, P, **options)
-
-
-def job_export(P: dict, size: int) -> bytes:
-    """The page's Export button: the supersampled figure render (lecture.figures), as PNG bytes."""
-    from . import figures
-    return figures.png_bytes(figures.render_image(_renderer, P, size))
-
-
-_init_figure_worker = _init_render_worker
-
-
-def job_figure(task: dict) -> dict:
-    """One figure of `pbr-lecture figures` (render, sweep, grid, or a 2D plot) in a render worker."""
-    from . import figures
-    if task["kind"] == "plot":
-        if task["plot"] == "lobe":
-            raise RuntimeError("a lobe figure must run in a lobe worker (no GL context): job_figure_lobe")
-        return figures.run_plot_task(task)
-    return figures.run_render_task(_renderer, task)
-
-
-def job_figure_lobe(task: dict) -> dict:
-    """A lobe figure, in a lobe worker (pyvista; this process never creates a moderngl context)."""
-    from . import figures
-    return figures.run_plot_task(task)
-
-
-def job_pid() -> int:
-    return os.getpid()
-
-
-def _init_lobe_worker():
-    _exit_with_parent()
-    os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")
-    # VTK renders on llvmpipe too: one thread, so a lobe never takes both cores from the frames
-    os.environ.setdefault("LP_NUM_THREADS", "1")
-    from . import lobe
-    from .params import validate
-    lobe.render_lobe(validate({}), size=(64, 64))  # import VTK and build the plotter now
-
-
-def job_lobe(P: dict, options: dict) -> tuple[bytes, list]:
-    """The lobe image, and its pick points for the readout under the cursor."""
-    from . import lobe
-    return lobe.render_lobe(P, **options), lobe.last_pick()
+    def kill(self):
+        procs = list((getattr(self.executor, "_processes", None) or {}).values())
+        self.executor.shutdown(wait=False, cancel_futures=True)
+        for p in procs:
+            try:
+                p.kill()
+            except (OSError, AttributeError):
+                pass
+        if self._pid.done() and self._pid.exception() is None:
+            try:
+                os.kill(self._pid.result(), signal.SIGKILL)
+            except OSError:
+                pass
 
 
 class Pool:
-    """A process pool that rebuilds itself when a worker dies."""
+    """``workers`` processes running jobs, ``spares`` more kept warm; a job past ``deadline``
+    seconds counts its worker as hung."""
 
-    def __init__(self, name: str, workers: int, initializer):
+    def __init__(self, name: str, workers: int, initializer, spares: int = 1, deadline: float | None = None):
         self.name, self.workers, self.initializer = name, workers, initializer
-        self._pool = None
-        self.restarts = 0
+        self.spares_wanted, self.deadline = spares, deadline
+        self.active: list[Worker] = []
+        self.spares: list[Worker] = []
+        self._idle: list[Worker] = []
+        self._waiters: list[asyncio.Future] = []
+        self._lock = threading.Lock()
+        self.restarts = 0  # workers replaced (died or hung)
+        self.hung = 0      # of them: past the deadline
+        self.busy = 0      # jobs running now
+        self._closed = False
+        self._starting = 0
 
-    def _get(self):
-        if self._pool is None:
-            # the workers start now, with SIGINT blocked, which they inherit: a Ctrl-C while one
-            # is still starting up must not interrupt it (they ignore it once running)
-            import signal
-            old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    # -- processes ---------------------------------------------------------------------------------
+    def _ensure(self):
+        with self._lock:
+            if self._closed:
+                raise WorkerFailed(f"the {self.name} pool is shut down")
+            while len(self.active) < self.workers:
+                w = self.spares.pop(0) if self.spares else Worker(self.initializer)
+                self.active.append(w)
+                self._idle.append(w)
+        self._top_up_spares()
+
+    def _top_up_spares(self):
+        with self._lock:
+            need = self.spares_wanted - len(self.spares) - self._starting
+            if self._closed or need <= 0:
+                return
+            self._starting += need
+        fresh = [Worker(self.initializer) for _ in range(need)]
+        with self._lock:
+            self._starting -= need
+            if self._closed:
+                for w in fresh:
+                    w.kill()
+            else:
+                self.spares.extend(fresh)
+
+    def _replace(self, w: Worker, reason: str):
+        with self._lock:
+            if w not in self.active:
+                return
+            self.active.remove(w)
+            if w in self._idle:
+                self._idle.remove(w)
+            self.restarts += 1
+        w.kill()
+        from .metrics import event
+        event("worker_replaced", level=30, pool=self.name, pid=w._pid.result() if w.ready() else None,
+              reason=reason, spare_ready=any(s.ready() for s in self.spares))
+        self._ensure_async()
+
+    def _ensure_async(self):
+        """A spare takes the dead worker's place now; its own replacement starts in a thread."""
+        with self._lock:
+            while len(self.active) < self.workers and self.spares:
+                s = self.spares.pop(0)
+                self.active.append(s)
+                self._idle.append(s)
+            missing = len(self.active) < self.workers
+        if missing:
+            self._ensure()
+        threading.Thread(target=self._top_up_spares, daemon=True, name=f"{self.name}-spare").start()
+        self._wake()
+
+    def _wake(self):
+        while self._waiters and self._idle:
+            f = self._waiters.pop(0)
+            if not f.done():
+                f.set_result(None)
+                break
+
+    async def _acquire(self, newest: bool = False) -> Worker:
+        self._ensure()
+        while not self._idle:
+            f = asyncio.get_running_loop().create_future()
+            self._waiters.append(f)
             try:
-                pool = ProcessPoolExecutor(self.workers, mp_context=mp.get_context("spawn"),
-                                           initializer=self.initializer)
-                for _ in range(self.workers):
-                    pool.submit(job_pid)
-            finally:
-                signal.pthread_sigmask(signal.SIG_SETMASK, old)
-            self._pool = pool
-        return self._pool
+                await f
+            except asyncio.CancelledError:
+                if f in self._waiters:
+                    self._waiters.remove(f)
+                self._wake()
+                raise
+        if newest:  # a retry goes to the freshest worker (the spare just promoted), not another suspect
+            w = max(self._idle, key=lambda w: w.started)
+            self._idle.remove(w)
+            return w
+        return self._idle.pop(0)
 
-    async def run(self, fn, *args):
-        loop = asyncio.get_running_loop()
+    def _release(self, w: Worker):
+        if w in self.active and w not in self._idle:
+            self._idle.append(w)
+        self._wake()
+
+    # -- jobs --------------------------------------------------------------------------------------
+    async def run(self, fn, *args, deadline: float | None = None):
+        """Run ``fn(*args)`` in a worker; a worker that dies or passes the deadline is replaced
+        and the job retried once, on the spare."""
+        deadline = deadline or self.deadline
         for attempt in (0, 1):
-            pool = self._get()
+            w = await self._acquire(newest=attempt > 0)
+            self.busy += 1
             try:
-                return await loop.run_in_executor(pool, fn, *args)
-            except BrokenProcessPool:
-                if self._pool is pool:
-                    self._pool = None
-                    self.restarts += 1
-                    pool.shutdown(wait=False, cancel_futures=True)
+                fut = asyncio.wrap_future(w.executor.submit(fn, *args))
+                if deadline and w.ready():
+                    return await asyncio.wait_for(fut, deadline)
+                return await fut  # a worker still starting gets no deadline on its first job
+            except asyncio.TimeoutError:
+                self.hung += 1
+                self._replace(w, f"no answer within {deadline:g} s (hung)")
                 if attempt:
+                    raise WorkerFailed(f"the {self.name} worker did not answer within {deadline:g} s")
+            except BrokenProcessPool:
+                self._replace(w, "died")
+                if attempt:
+                    raise WorkerFailed(f"the {self.name} worker died")
+            except RuntimeError as e:  # submit to a pool shut down under us
+                if "shutdown" not in str(e):
                     raise
+                self._replace(w, "shut down")
+                if attempt:
+                    raise WorkerFailed(f"the {self.name} worker was shut down") from e
+            finally:
+                self.busy -= 1
+                self._release(w)
 
-    def warm(self):
-        """Start the workers now (spawn + context creation take a second) rather than on the first request."""
-        pool = self._get()
-        futs = [pool.submit(job_pid) for _ in range(self.workers)]
-        return [f.result() for f in futs]
+    def warmed(self) -> bool:
+        """Every worker and spare started and initialised."""
+        ws = list(self.active) + list(self.spares)
+        return len(ws) >= self.workers + self.spares_wanted and all(w.ready() for w in ws)
+
+    def pids(self) -> list[int]:
+        return [w.pid(120) for w in list(self.active)]
+
+    def warm(self) -> list[int]:
+        """Start the workers and spares now (a process start and its context take a second)
+        rather than on the first request; returns the active workers' pids."""
+        self._ensure()
+        for w in list(self.spares):
+            w.pid(120)
+        return self.pids()
 
     def shutdown(self):
-        if self._pool is not None:
-            self._pool.shutdown(wait=False, cancel_futures=True)
-            self._pool = None
+        with self._lock:
+            self._closed = True
+            everyone = self.active + self.spares
+            self.active, self.spares, self._idle = [], [], []
+        for w in everyone:
+            w.kill()
+        for w in everyone:  # join the executors' threads: their queues and semaphores are freed
+            w.executor.shutdown(wait=True)

@@ -149,8 +149,8 @@ def test_killed_render_worker_is_replaced(client):
     pid = pool.warm()[0]
     os.kill(pid, signal.SIGKILL)
     time.sleep(0.2)
-    with client.websocket_connect("/ws") as ws:
-        ws.send_text(json.dumps({"view": DEMO, "seq": 1, "size": 64, "params": {}}))
+    with client.websocket_connect("/ws") as ws:  # parameters not rendered before: not from the cache
+        ws.send_text(json.dumps({"view": DEMO, "seq": 1, "size": 64, "params": {"roughness": 0.123}}))
         h, img = frame(ws)
     assert h["seq"] == 1 and img.std() > 3
     assert pool.restarts >= 1

@@ -1,0 +1,282 @@
+"""The real server as `make serve` starts it (lecture.e2e.served), driven by raw WebSocket and
+HTTP clients: a flood from one client, bad bytes, killed and hung workers, a clean stop."""
+from __future__ import annotations
+
+import asyncio
+import json
+import os
+import re
+import signal
+import socket
+import struct
+import sys
+import time
+import urllib.request
+
+import numpy as np
+import pytest
+import websockets
+
+from lecture.e2e import ROOT, served
+from lecture.slides import load_deck
+
+DEMO = "ggx"
+
+
+@pytest.fixture(scope="module")
+def server():
+    (ROOT / "build").mkdir(exist_ok=True)
+    with served() as url:
+        t0 = time.monotonic()
+        while not _health(url)["warm"] and time.monotonic() - t0 < 120:
+            time.sleep(0.2)  # every worker and spare started: nothing else competes for the cores
+        yield url
+
+
+def ws_url(url):
+    return url.replace("http://", "ws://") + "/ws"
+
+
+def log_of(url) -> str:
+    return (ROOT / "build" / f"serve-{url.rsplit(':', 1)[1]}.log").read_text()
+
+
+async def _frame(ws, timeout=10.0):
+    """The next binary frame's header (errors raise)."""
+    while True:
+        m = await asyncio.wait_for(ws.recv(), timeout)
+        if isinstance(m, bytes):
+            n = struct.unpack("<I", m[:4])[0]
+            return json.loads(m[4:4 + n])
+        msg = json.loads(m)
+        if msg["type"] == "error":
+            raise AssertionError(msg["message"])
+
+
+async def drag(url, n=90, hz=60.0, size=512, phase=0.0):
+    """A page-like client: one frame in flight, the slider at 60 Hz; latency of each request."""
+    lat = []
+    async with websockets.connect(ws_url(url), max_size=None) as ws:
+        t_next = time.perf_counter()
+        for i in range(n):
+            r = round(0.05 + 0.9 * (0.5 + 0.5 * np.sin(phase + i / 7)), 4)
+            t0 = time.perf_counter()
+            await ws.send(json.dumps({"type": "frame", "view": DEMO, "seq": i, "size": size, "draft": True,
+                                      "params": {"roughness": r, "metalness": round(phase % 1, 3)}}))
+            h = await _frame(ws)
+            assert h["seq"] == i
+            lat.append((time.perf_counter() - t0) * 1e3)
+            t_next += 1 / hz
+            await asyncio.sleep(max(0.0, t_next - time.perf_counter()))
+    return lat
+
+
+async def flood(url, count=10_000, seconds=1.0):
+    """10,000 frame messages in a second over every demo and both slots at size 1024, never
+    reading a reply (a stalled client too)."""
+    demos = [s.id for s in load_deck() if s.demo is not None]
+    async with websockets.connect(ws_url(url), max_size=None) as ws:
+        t0 = time.perf_counter()
+        for i in range(count):
+            await ws.send(json.dumps({"type": "frame", "view": demos[i % len(demos)], "seq": i, "size": 1024,
+                                      "slot": ("main", "compare")[(i // len(demos)) % 2],
+                                      "params": {"roughness": (i % 97) / 97}}))
+            if i % 100 == 99:
+                await asyncio.sleep(max(0.0, t0 + seconds * (i + 1) / count - time.perf_counter()))
+        await asyncio.sleep(0.5)
+
+
+def test_a_flood_from_one_client_does_not_starve_another(server):
+    async def run():
+        await drag(server, n=30)  # warm
+        before = await drag(server, n=90, phase=1.0)
+        # the flood comes from a process of its own (its sending must not slow this one's loop)
+        flooding = await asyncio.create_subprocess_exec(
+            sys.executable, "-c", f"import asyncio, tests.test_server_live as t; asyncio.run(t.flood({server!r}))",
+            cwd=str(ROOT))
+        await asyncio.sleep(0.3)
+        during = await drag(server, n=40, phase=2.0)
+        assert flooding.returncode is None, "the flood ended before the measurement did"
+        await flooding.wait()
+        await asyncio.sleep(1.0)
+        after = await drag(server, n=90, phase=3.0)
+        return before, during, after
+    before, during, after = asyncio.run(run())
+    # the machine is shared: the baseline is the worse of the runs just before and just after
+    p_alone = max(np.percentile(before, 95), np.percentile(after, 95))
+    p_during = np.percentile(during, 95)
+    print(f"p95 alone {np.percentile(before, 95):.1f} / {np.percentile(after, 95):.1f} ms, "
+          f"during the flood {p_during:.1f} ms")
+    assert p_during < 2 * max(p_alone, 5.0), (p_alone, p_during)
+
+
+BAD_RAW = [
+    (b"\xff\xfe", "not valid UTF-8: byte 0xFF at byte 0"),
+    (b'{"view": "ggx", "seq": 1, "x": "\xc0\xaf"}', "not valid UTF-8: byte 0xC0"),
+    (b'{"view": "\xed\xa0\x80"}', "not valid UTF-8: byte 0xED"),
+]
+BAD_TEXT = [
+    ('{"view": "ggx", "seq": ' + "9" * 5000 + "}", "5000 digits"),
+    ('{"view": "ggx", "seq": 1, "params": {"roughness": ' + "1" * 5000 + "}}", "5000 digits"),
+    ('{"view": "ggx", "seq": ' + "7" * 400 + "}", "400 digits"),
+    ('{"view": "ggx", "seq": 1, "params": {"roughness": 0.' + "1" * 5000 + "}}", "5002 characters"),
+    ('{"view": "ggx", "seq": 1, "params": {"roughness": 1e999}}', "roughness"),
+    ("[" * 5000 + "]" * 5000, "nested too deeply: 5000 levels"),
+    ('{"a":' * 2000 + "1" + "}" * 2000, "nested too deeply: 2000 levels"),
+    ('{"view": "ggx", "seq": 1, "params": {"roughness": [[[[[[[[[[[[[[[[[[[[1]]]]]]]]]]]]]]]]]]]}}', "nested too deeply: 22"),
+]
+
+
+def test_every_bad_message_gets_its_error_and_the_socket_lives(server):
+    async def run():
+        async with websockets.connect(ws_url(server), max_size=None) as ws:
+            for raw, words in BAD_RAW:
+                await ws.send(raw, text=True)  # a text frame with these (invalid) bytes
+                err = json.loads(await asyncio.wait_for(ws.recv(), 10))
+                assert err["type"] == "error" and words in err["message"], (raw, err)
+            for text, words in BAD_TEXT:
+                await ws.send(text)
+                err = json.loads(await asyncio.wait_for(ws.recv(), 10))
+                assert err["type"] == "error" and words in err["message"], (text[:50], err)
+            await ws.send(json.dumps({"view": DEMO, "seq": 5, "size": 64, "params": {}}))
+            assert (await _frame(ws))["seq"] == 5  # the same socket still serves
+    asyncio.run(run())
+    log = log_of(server)
+    assert "Traceback" not in log and "UnicodeDecodeError" not in log and "Exceeds the limit" not in log, log[-2000:]
+
+
+def _raw_http(url, data: bytes) -> bytes:
+    host, port = url.rsplit("/", 1)[1].split(":")
+    with socket.create_connection((host, int(port)), timeout=10) as s:
+        s.sendall(data)
+        out = b""
+        try:
+            while chunk := s.recv(65536):
+                out += chunk
+        except (TimeoutError, ConnectionResetError):
+            pass
+    return out
+
+
+def test_bad_http_gets_a_status_and_no_traceback(server):
+    chunked = (b"POST /api/deck HTTP/1.1\r\nHost: x\r\nTransfer-Encoding: chunked\r\n\r\nzz\r\nabc\r\n0\r\n\r\n")
+    assert _raw_http(server, chunked).startswith(b"HTTP/1.1 400")
+    long_query = b"GET /api/deck?" + b"a" * 20000 + b" HTTP/1.1\r\nHost: x\r\n\r\n"
+    assert _raw_http(server, long_query).startswith(b"HTTP/1.1 414")
+    many = b"GET /api/deck HTTP/1.1\r\nHost: x\r\n" + b"".join(b"X-%d: %s\r\n" % (i, b"v" * 500) for i in range(60)) + b"\r\n"
+    assert _raw_http(server, many).startswith(b"HTTP/1.1 431")
+    handshake = (b"GET /ws HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
+                 b"Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n"
+                 b"Origin: http://evil.example\r\n\r\n")
+    assert _raw_http(server, handshake).startswith(b"HTTP/1.1 403")
+    with urllib.request.urlopen(urllib.request.Request(server + "/api/deck", method="HEAD"), timeout=10) as r:
+        assert r.status == 200 and r.read() == b""
+    time.sleep(0.3)
+    log = log_of(server)
+    assert "Traceback" not in log and "MUST_CLOSE" not in log, log[-2000:]
+
+
+def _health(url):
+    with urllib.request.urlopen(url + "/healthz", timeout=10) as r:
+        return json.loads(r.read())
+
+
+def _worker_pids(server_pid: int) -> list[int]:
+    """The server's worker processes (its children that run lecture's spawn main)."""
+    out = []
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                stat = open(f"/proc/{d}/stat").read()
+                ppid = int(stat.rsplit(")", 1)[1].split()[1])
+                cmd = open(f"/proc/{d}/cmdline", "rb").read()
+            except OSError:
+                continue
+            if ppid == server_pid and b"multiprocessing" in cmd:
+                out.append(int(d))
+    return out
+
+
+async def _drag_until(url, stop_after: float, hz=60.0, size=320, phase=0.0, on_start=None):
+    """Drag for ``stop_after`` s; returns the frame arrival times and whether every request got
+    its frame (the final one included)."""
+    arrivals = []
+    async with websockets.connect(ws_url(url), max_size=None) as ws:
+        t0 = time.perf_counter()
+        i = 0
+        while time.perf_counter() - t0 < stop_after:
+            r = round(0.05 + 0.9 * (0.5 + 0.5 * np.sin(phase + i / 9)), 4)
+            await ws.send(json.dumps({"type": "frame", "view": DEMO, "seq": i, "size": size, "draft": True,
+                                      "params": {"roughness": r, "light_theta": round(20 + 10 * (phase % 1), 3)}}))
+            h = await _frame(ws, timeout=20)
+            assert h["seq"] == i
+            arrivals.append(time.perf_counter())
+            if i == 20 and on_start:
+                on_start()
+            i += 1
+            await asyncio.sleep(max(0.0, t0 + i / hz - time.perf_counter()))
+    return np.array(arrivals)
+
+
+def test_a_killed_render_worker_is_replaced_and_frames_flow_within_300_ms(server):
+    before = _health(server)
+    victim = before["workers"]["render"][0]
+    gaps = []
+    for attempt in range(2):  # the machine is shared: one retry if a kill lands in a noisy moment
+        victim = _health(server)["workers"]["render"][0]
+        arr = asyncio.run(_drag_until(server, 2.0, phase=attempt + 0.5, on_start=lambda: os.kill(victim, signal.SIGKILL)))
+        gaps.append(np.diff(arr).max() * 1e3)
+        t0 = time.monotonic()
+        while not _health(server)["warm"] and time.monotonic() - t0 < 60:
+            time.sleep(0.2)  # the new spare is up before the next try
+        if gaps[-1] <= 300:
+            break
+    after = _health(server)
+    print(f"longest gap between frames after SIGKILL: {', '.join(f'{g:.0f}' for g in gaps)} ms")
+    assert after["render_restarts"] >= before["render_restarts"] + 1
+    assert victim not in after["workers"]["render"]
+    assert min(gaps) <= 300, gaps
+
+
+def test_a_hung_render_worker_is_noticed_by_its_deadline_and_replaced(server):
+    from lecture.server import LIVE_DEADLINE_S
+    before = _health(server)
+    victims = before["workers"]["render"][:1]
+    # stopped (SIGSTOP), as a stuck driver would leave it: alive, never answering
+    arr = asyncio.run(_drag_until(server, 2.0 + LIVE_DEADLINE_S, phase=0.3,
+                                  on_start=lambda: [os.kill(v, signal.SIGSTOP) for v in victims]))
+    gap = np.diff(arr).max()
+    after = _health(server)
+    print(f"longest gap with the render workers stopped: {gap * 1e3:.0f} ms (deadline {LIVE_DEADLINE_S} s)")
+    assert gap < LIVE_DEADLINE_S + 1.5
+    assert after["render_restarts"] >= before["render_restarts"] + 1
+    assert not set(victims) & set(after["workers"]["render"])
+    with urllib.request.urlopen(server + "/metrics", timeout=10) as r:
+        m = r.read().decode()
+    assert re.search(r'pbr_worker_hung_total\{pool="render"\} [1-9]', m), m[-1500:]
+    for v in victims:  # the stopped processes were killed, not left behind
+        try:
+            os.kill(v, signal.SIGCONT)
+            state = open(f"/proc/{v}/stat").read().rsplit(")", 1)[1].split()[0]
+            assert state == "Z", (v, state)
+        except (ProcessLookupError, FileNotFoundError):
+            pass
+
+
+def test_sigterm_stops_the_server_and_its_workers_without_a_traceback(server):
+    h = _health(server)
+    pid = h["pid"]
+    kids = _worker_pids(pid)
+    assert len(kids) >= 3  # render workers, spare, lobe workers
+    os.killpg(os.getpgid(pid), signal.SIGTERM)  # what docker stop or systemd sends to the group
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < 15 and any(os.path.exists(f"/proc/{p}") and
+                                             open(f"/proc/{p}/stat").read().rsplit(")", 1)[1].split()[0] != "Z"
+                                             for p in [pid] + kids):
+        time.sleep(0.1)
+    alive = [p for p in [pid] + kids if os.path.exists(f"/proc/{p}")
+             and open(f"/proc/{p}/stat").read().rsplit(")", 1)[1].split()[0] != "Z"]
+    assert not alive, alive
+    log = log_of(server)
+    assert "Traceback" not in log and "BrokenProcessPool" not in log and "never retrieved" not in log, log[-3000:]
+    assert "PBR Lecture stopped." in log

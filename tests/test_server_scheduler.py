@@ -1,0 +1,165 @@
+"""The render scheduler in the real app (TestClient, real render workers): render once and send
+the same bytes to every waiter, the byte-bounded cache, the per-connection bound, fair turns, and
+the HTTP side (HEAD, no API docs, origin check, texture memory)."""
+from __future__ import annotations
+
+import json
+import struct
+import time
+
+import pytest
+from fastapi.testclient import TestClient
+
+from lecture import scheduler as sched
+from lecture.server import create_app
+from lecture.slides import load_deck
+
+DEMO = "ggx"
+
+
+@pytest.fixture(scope="module")
+def client():
+    with TestClient(create_app(render_workers=1, spares=0)) as c:
+        yield c
+
+
+def raw_frame(ws):
+    while True:
+        m = ws.receive()
+        if m.get("bytes") is not None:
+            data = m["bytes"]
+            n = struct.unpack("<I", data[:4])[0]
+            return json.loads(data[4:4 + n]), data[4 + n:]
+        msg = json.loads(m["text"])
+        if msg["type"] == "error":
+            raise AssertionError(msg["message"])
+
+
+def test_identical_requests_render_once_and_every_waiter_gets_the_same_bytes(client):
+    s = client.app.state.scheduler
+    before = s.rendered
+    msg = {"type": "frame", "view": DEMO, "size": 256, "params": {"roughness": 0.4321}}
+    with client.websocket_connect("/ws") as a, client.websocket_connect("/ws") as b, \
+            client.websocket_connect("/ws") as c:
+        for i, ws in enumerate((a, b, c)):
+            ws.send_text(json.dumps({**msg, "seq": 10 + i}))
+        got = [raw_frame(ws) for ws in (a, b, c)]
+    assert [h["seq"] for h, _ in got] == [10, 11, 12]  # each its own seq ...
+    assert got[0][1] == got[1][1] == got[2][1] and len(got[0][1]) > 1000  # ... the same JPEG bytes
+    assert s.rendered - before == 1, f"{s.rendered - before} renders for one state"
+
+
+def test_revisited_state_comes_from_the_cache_for_anyone(client):
+    s = client.app.state.scheduler
+    msg = {"type": "frame", "view": DEMO, "size": 128, "params": {"roughness": 0.777}}
+    with client.websocket_connect("/ws") as a:
+        a.send_text(json.dumps({**msg, "seq": 1}))
+        _, first = raw_frame(a)
+        a.send_text(json.dumps({**msg, "seq": 2, "params": {"roughness": 0.2}}))
+        raw_frame(a)
+    hits, before = s.cache.hits, s.rendered
+    with client.websocket_connect("/ws") as b:  # another page, back to the first state
+        b.send_text(json.dumps({**msg, "seq": 3}))
+        h, again = raw_frame(b)
+    assert h["seq"] == 3 and again == first
+    assert s.rendered == before and s.cache.hits == hits + 1
+
+
+def test_plots_are_shared_and_cached_too(client):
+    s = client.app.state.scheduler
+    msg = {"type": "plot", "view": DEMO, "plot": "curve_D", "params": {"roughness": 0.3579}}
+    before = s.rendered
+    with client.websocket_connect("/ws") as a, client.websocket_connect("/ws") as b:
+        a.send_text(json.dumps({**msg, "seq": 1}))
+        b.send_text(json.dumps({**msg, "seq": 2}))
+        ra, rb = json.loads(a.receive_text()), json.loads(b.receive_text())
+    assert ra["seq"] == 1 and rb["seq"] == 2 and ra["data"] == rb["data"] and ra["data"]["series"]
+    assert s.rendered - before == 1
+
+
+def test_byte_lru_is_bounded_by_bytes_not_entries():
+    c = sched.ByteLRU(10_000, len)
+    for i in range(100):
+        c.put(i, b"x" * 1000)
+    assert c.bytes <= 10_000 and len(c) < 10 and c.get(99) is not None and c.get(0) is None
+    c.put("big", b"y" * 5000)  # over a quarter of the budget: not kept
+    assert c.get("big") is None and c.bytes <= 10_000
+
+
+def test_one_socket_holds_at_most_a_few_requests_and_is_told_so(client):
+    """A flood over every demo and both slots: the socket gets 'too many requests' errors, never
+    more than MAX_OUTSTANDING of its requests are queued or in flight, and it still gets frames."""
+    s = client.app.state.scheduler
+    demos = [d.id for d in load_deck() if d.demo is not None]
+    seen = []
+    orig = s.submit
+
+    def spy(c, job):
+        orig(c, job)
+        seen.append(c.outstanding())
+    s.submit = spy
+    try:
+        with client.websocket_connect("/ws") as ws:
+            for i in range(60):
+                ws.send_text(json.dumps({"type": "frame", "view": demos[i % len(demos)], "seq": i, "size": 512,
+                                         "slot": ("main", "compare")[i % 2], "params": {}}))
+            t0 = time.monotonic()
+            while time.monotonic() - t0 < 30 and any(c.outstanding() or getattr(c, "outbox", None)
+                                                     for c in list(s.clients)):
+                time.sleep(0.05)
+            ws.send_text("[]")  # answered after everything before it has been sent
+            errors, frames = [], 0
+            while True:
+                m = ws.receive()
+                if m.get("bytes") is not None:
+                    frames += 1
+                    continue
+                e = json.loads(m["text"])
+                if "JSON object" in e["message"]:
+                    break
+                errors.append(e)
+    finally:
+        s.submit = orig
+    assert max(seen) <= sched.MAX_OUTSTANDING
+    assert errors and all("too many requests" in e["message"] for e in errors), errors[:2]
+    assert errors[0]["seq"] >= sched.MAX_OUTSTANDING  # the refused ones are named by their seq
+    assert frames >= sched.MAX_OUTSTANDING
+
+
+def test_http_head_docs_and_metrics(client):
+    for path in ("/", "/api/deck", "/healthz", f"/api/still/{DEMO}.jpg?size=64", "/static/deck.css"):
+        g, h = client.get(path), client.head(path)
+        assert h.status_code == g.status_code == 200, path
+        assert h.content == b"" and h.headers["content-type"] == g.headers["content-type"], path
+    for path in ("/docs", "/redoc", "/openapi.json"):
+        assert client.get(path).status_code == 404, path
+    m = client.get("/metrics")
+    assert m.status_code == 200 and m.headers["content-type"].startswith("text/plain")
+    for name in ("pbr_clients", "pbr_frames_sent_total", "pbr_frames_per_second", "pbr_job_ms_bucket",
+                 "pbr_queue_depth", "pbr_worker_restarts_total", "pbr_cache_hits_total"):
+        assert name in m.text, name
+    frames = [float(line.split()[-1]) for line in m.text.splitlines() if line.startswith("pbr_frames_sent_total")]
+    assert frames and frames[0] >= 3  # the frames the tests above were sent
+
+
+def test_no_file_outside_the_packaged_assets(client):
+    for path in ("/static/../server.py", "/static/%2e%2e/server.py", "/static/..%2fserver.py",
+                 "/vendor/katex/../../package.json", "/vendor/reveal.js/%2e%2e/%2e%2e/%2e%2e/pyproject.toml",
+                 "/static//etc/passwd", "/static/%2fetc%2fpasswd"):
+        r = client.get(path)
+        assert r.status_code == 404, (path, r.status_code)
+        assert b"[project]" not in r.content and b"root:" not in r.content
+
+
+def test_websocket_from_another_origin_is_refused(client):
+    from starlette.websockets import WebSocketDisconnect
+    with pytest.raises(WebSocketDisconnect):
+        with client.websocket_connect("/ws", headers={"origin": "http://evil.example"}) as ws:
+            ws.receive_text()
+    with client.websocket_connect("/ws", headers={"origin": "http://testserver"}) as ws:  # its own page
+        ws.send_text(json.dumps({"view": DEMO, "seq": 1, "size": 64, "params": {}}))
+        assert raw_frame(ws)[0]["seq"] == 1
+    app = create_app(render_workers=1, spares=0, warm=False, allow_origins=["http://evil.example"])
+    with TestClient(app) as c2, c2.websocket_connect("/ws", headers={"origin": "http://evil.example"}) as ws:
+        ws.send_text("[]")  # accepted: the flag allows that origin
+        assert json.loads(ws.receive_text())["type"] == "error"
