@@ -69,7 +69,7 @@ def _query_params(request: Request) -> dict:
     return {k: v for k, v in request.query_params.items() if k not in skip}
 
 
-def create_app(render_workers: int | None = None, warm: bool = True, spares: int = 1,
+def create_app(render_workers: int | None = None, warm: bool = True, classroom=None, spares: int = 1,
                allow_origins: list[str] | None = None, cache_mb: int | None = None) -> FastAPI:
     n = render_workers or int(os.environ.get("PBR_RENDER_WORKERS", "2"))
     render_pool = workers.Pool("render", n, jobs.init_render_worker, spares=spares, deadline=LIVE_DEADLINE_S)
@@ -108,7 +108,7 @@ def create_app(render_workers: int | None = None, warm: bool = True, spares: int
     app.state.render_pool, app.state.lobe_pool, app.state.heavy_pool = render_pool, lobe_pool, heavy_pool
     app.state.scheduler, app.state.metrics, app.state.sessions = scheduler, metrics, sessions
     app.mount("/static", StaticFiles(directory=WEB), name="static")
-    for pkg in ("reveal.js", "katex"):
+    for pkg in ("reveal.js", "katex", "uplot"):
         d = NODE_MODULES / pkg / "dist"
         if d.is_dir():
             app.mount(f"/vendor/{pkg}", CachedStaticFiles(directory=d), name=pkg)
@@ -118,7 +118,7 @@ def create_app(render_workers: int | None = None, warm: bool = True, spares: int
         if not (NODE_MODULES / "reveal.js" / "dist").is_dir():
             return HTMLResponse("<h1>Front-end libraries missing</h1><p>Run <code>make serve</code> "
                                 "(it runs <code>npm ci</code>).</p>", status_code=500)
-        return HTMLResponse(render_page())
+        return HTMLResponse(render_page(classroom=classroom is not None))
 
     @app.get("/api/deck")
     async def deck():
@@ -211,6 +211,9 @@ def create_app(render_workers: int | None = None, warm: bool = True, spares: int
             sessions.discard(session)
             session.close()
 
+    if classroom is not None:  # `serve --classroom`: lecture.classroom's routes (state sync, QR)
+        from .classroom import mount
+        mount(app, classroom, _demos, lambda: [s.id for s in load_deck(SLIDES_DIR)])
     return app
 
 
@@ -588,7 +591,7 @@ def _lobe_options(o, P) -> dict:
 
 
 # -- the page --------------------------------------------------------------------------------------
-def render_page() -> str:
+def render_page(classroom: bool = False) -> str:
     slides = load_deck(SLIDES_DIR)
     sections = []
     for s in slides:
@@ -601,7 +604,14 @@ def render_page() -> str:
         sections.append(f'<section{attrs}>{body}<aside class="notes">{s.notes_html}</aside></section>')
     demo_ids = json.dumps([s.id for s in slides if s.demo is not None])
     return PAGE.replace("{version}", __version__).replace("{demo_ids}", demo_ids).replace(
-        "{boot}", BOOT).replace("{sections}", "\n".join(sections))
+        "{boot}", (PRESENTER_BOOT if classroom else "") + BOOT).replace(
+        "{classroom}", CLASSROOM_SCRIPTS if classroom else "").replace("{sections}", "\n".join(sections)).replace("{modulepreload}", MODULEPRELOAD)
+
+
+# the page's ES modules (lecture/web/*.js but plot.js, a classic script) are fetched at once, not
+# one import level after another
+MODULEPRELOAD = "\n".join(f'<link rel="modulepreload" href="/static/{p.name}">'
+                          for p in sorted(WEB.glob("*.js")) if p.name != "plot.js")
 
 
 PAGE = """<!doctype html>
@@ -616,19 +626,38 @@ PAGE = """<!doctype html>
 <link rel="stylesheet" href="/vendor/reveal.js/theme/black.css">
 <link rel="stylesheet" href="/vendor/katex/katex.min.css">
 <link rel="stylesheet" href="/static/deck.css">
+<link rel="stylesheet" href="/vendor/uplot/uPlot.min.css">
+<link rel="stylesheet" href="/static/plot.css">
+{modulepreload}
 </head><body>
 <div class="reveal"><div class="slides">
 {sections}
 </div></div>
 <script src="/vendor/reveal.js/reveal.js"></script>
+<script src="/vendor/uplot/uPlot.iife.min.js"></script>
 <script src="/static/plot.js"></script>
-<script src="/static/deck.js"></script>
-</body></html>
+<script type="module" src="/static/main.js"></script>
+{classroom}</body></html>
+"""
+
+
+# Classroom mode only (lecture/classroom.py, lecture/web/classroom.js). reveal.js's responsive scroll
+# view, entered below 435 px, is kept off: leaving it rebuilds the slides from HTML, which would drop
+# every live demo; classroom.js lays out phones itself.
+CLASSROOM_SCRIPTS = """<script>Reveal.configure({scrollActivationWidth: null});</script>
+<script type="module" src="/static/classroom.js"></script>
+"""
+# a presenter link's token (#presenter=TOKEN, a fragment: never sent to a server) goes to this tab's
+# sessionStorage and out of the URL before anything reads it
+PRESENTER_BOOT = """(() => {
+  const m = location.hash.match(/^#presenter=([A-Za-z0-9_-]+)/);
+  if (m) { sessionStorage.setItem("pbrPresenterToken", m[1]); history.replaceState(null, "", location.pathname + location.search + "#/"); }
+})();
 """
 
 
 # Before the libraries load: open the socket and ask for the first frame of the slide the URL
-# names, so the render overlaps the page's start-up. deck.js adopts the socket and its replies.
+# names, so the render overlaps the page's start-up. transport.js adopts the socket and its replies.
 BOOT = """(() => {
   if (/receiver/i.test(location.search)) return;
   const id = decodeURIComponent((location.hash.match(/^#\\/([^/?#]+)/) || [])[1] || "");
@@ -647,16 +676,23 @@ BOOT = """(() => {
 })();"""
 
 
-def serve(host: str = "127.0.0.1", port: int = 8000, allow_origins: list[str] | None = None):
+def serve(host: str = "127.0.0.1", port: int = 8000, classroom: bool = False,
+          allow_origins: list[str] | None = None):
     """Ctrl-C or SIGTERM stop the server and its workers without a traceback (uvicorn handles
     both; the workers ignore them and are stopped by the server)."""
     import uvicorn
     from .net import HttpProtocol, WebSocketProtocol
     print(f"PBR Lecture {__version__}: http://{host}:{port}/  (Ctrl-C stops)", flush=True)
+    room = None
+    if classroom:
+        from .classroom import make_room
+        room = make_room(host, port)
+        print(f"Classroom mode.\n  presenter (keep this link to yourself): {room.presenter_url}\n"
+              f"  audience (on the title slide, with its QR code): {room.audience_url}", flush=True)
     # frames up to 1 MiB reach the app, which answers anything over MAX_MESSAGE with a clear error
     # on the same socket; only beyond that does the WebSocket layer itself close the connection
-    config = uvicorn.Config(create_app(allow_origins=allow_origins), host=host, port=port, log_level="warning",
-                            ws_max_size=1 << 20, http=HttpProtocol, ws=WebSocketProtocol,
+    config = uvicorn.Config(create_app(classroom=room, allow_origins=allow_origins), host=host, port=port,
+                            log_level="warning", ws_max_size=1 << 20, http=HttpProtocol, ws=WebSocketProtocol,
                             timeout_graceful_shutdown=3)
     _Server(config).run()
     print("PBR Lecture stopped.", flush=True)
