@@ -92,7 +92,7 @@ def create_app(render_workers: int | None = None, warm: bool = True, classroom=N
             loop = asyncio.get_running_loop()
             await loop.run_in_executor(None, render_pool.warm)
             # the lobe worker starts in the background; the deck is usable at once
-            loop.run_in_executor(None, lobe_pool.warm)
+            loop.run_in_executor(None, lobe_pool.warm).add_done_callback(_report_warm)
         event("started", render_workers=n, spares=spares, cache_mb=cache_mb, pid=os.getpid())
         yield
         scheduler.cancel_all()
@@ -223,6 +223,11 @@ HEAVY_DEADLINE_S = 300.0
 MAX_DIGITS = 20          # a JSON number longer than this is refused before it is converted
 MAX_DEPTH = 16           # JSON nesting
 RATE, BURST = 400.0, 400.0  # messages per second per socket (token bucket); more are coalesced
+
+
+def _report_warm(fut):
+    if not fut.cancelled() and fut.exception() is not None:
+        event("warm_failed", level=logging.ERROR, error=repr(fut.exception()))
 
 
 def _query_int(request: Request, key: str, default: int, lo: int, hi: int) -> int:

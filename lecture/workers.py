@@ -207,10 +207,15 @@ class Pool:
     def warm(self) -> list[int]:
         """Start the workers and spares now (a process start and its context take a second)
         rather than on the first request; returns the active workers' pids."""
-        self._ensure()
-        for w in list(self.spares):
-            w.pid(120)
-        return self.pids()
+        try:
+            self._ensure()
+            for w in list(self.spares):
+                w.pid(120)
+            return self.pids()
+        except (BrokenProcessPool, WorkerFailed, RuntimeError):
+            if self._closed:  # stopped while it started (Ctrl-C early): nothing to report
+                return []
+            raise
 
     def shutdown(self):
         with self._lock:
