@@ -123,6 +123,10 @@ def test_presenter_drives_followers_detach_and_snap_back(room):
     assert np.abs(after_a - before).mean() > 2, "the follower's canvas did not change"
     assert np.abs(after_a - after_b).mean() < 1.0, "two followers show different frames of one state"
     presenter.screenshot(path=str(ART / "classroom-presenter-ggx.png"))
+    presenter.set_viewport_size({"width": 1280, "height": 720})
+    presenter.wait_for_timeout(300)
+    presenter.screenshot(path=str(ART / "classroom-presenter-ggx-1280.png"))
+    presenter.set_viewport_size({"width": 1920, "height": 1080})
     page_a.screenshot(path=str(ART / "classroom-follower-ggx.png"))
 
     # follower A drags its own slider: A detaches; neither the presenter nor B changes
@@ -157,6 +161,13 @@ def test_presenter_drives_followers_detach_and_snap_back(room):
     wait_frame_after(page_a); wait_frame_after(page_b)
     assert np.abs(pixels(page_a) - pixels(page_b)).mean() < 1.0
     presenter.wait_for_function("(window.__pbrClassroom.counts || {}).following === 2", timeout=10000)
+
+    # a plot pin on the presenter appears on the followers' plots
+    presenter.click(f"#{DEMO} .plot-panel-curve_D button.pin")
+    for p in (page_a, page_b):
+        p.wait_for_function(f"(window.__pbrDemos.get('{DEMO}').plots.pins.curve_D || []).length === 1", timeout=10000)
+        assert p.inner_text(f"#{DEMO} .plot-panel-curve_D button.pin") == "Pin (1)"
+    assert page_a.evaluate("window.__pbrClassroom.detached") is False
 
     # a late joiner lands on the current slide with the current state
     late = open_page(room, "late", url.audience)
@@ -204,7 +215,7 @@ def test_forged_presenter_messages_from_the_audience_are_refused(room):
         ws.onmessage = (e) => { const m = JSON.parse(e.data); got.push(m);
           if (m.type === 'state') { ws.send(JSON.stringify({type: 'hello', token: 'guessed-token'}));
                                     ws.send(JSON.stringify({type: 'update', slide: {id: 'title'}, demos: {ggx: {params: {roughness: 0.05}}}})); }
-          if (got.filter(x => x.type === 'error').length === 2) resolve(got.filter(x => x.type === 'error')); };
+          if (got.filter(x => x.type === 'error').length === 2) { ws.close(); resolve(got.filter(x => x.type === 'error')); } };
     })""")
     assert "wrong presenter token" in reply[0]["message"] and reply[0]["refused"]
     assert "only the presenter" in reply[1]["message"] and reply[1]["refused"]
@@ -216,6 +227,21 @@ def test_forged_presenter_messages_from_the_audience_are_refused(room):
     for path in ("/", "/api/classroom", "/api/classroom/qr.svg", "/static/classroom.js"):
         with urllib.request.urlopen(room["url"] + path) as resp:
             assert token.encode() not in resp.read(), path
+
+
+def test_speaker_view_shows_the_audience_address_and_counts(room):
+    presenter, _ = room["pages"]["presenter"]
+    presenter.wait_for_function("window.RevealNotes !== undefined", timeout=15000)
+    with presenter.context.expect_page() as popup:
+        presenter.keyboard.press("s")
+    speaker = popup.value
+    speaker.set_viewport_size({"width": 1280, "height": 720})
+    speaker.wait_for_function("document.body.innerText.includes('following')", timeout=15000)
+    text = speaker.evaluate("document.body.innerText")
+    assert room["url"].audience in text and "2 following, 0 on their own" in text, text[:400]
+    speaker.wait_for_function("[...document.images].some(i => i.alt.startsWith('QR code') && i.naturalWidth > 0)")
+    speaker.screenshot(path=str(ART / "classroom-speaker-view.png"))
+    speaker.close()
 
 
 def test_phone_follower_portrait_and_landscape(room):
@@ -246,7 +272,8 @@ def test_phone_follower_portrait_and_landscape(room):
     assert "Roughness" in m["values"] or "roughness" in m["values"].lower(), m["values"]
     assert f"{r:g}"[:3] in m["values"], (r, m["values"])
     assert pixels(phone).std() > 5
-    phone.screenshot(path=str(ART / "classroom-phone-portrait.png"), full_page=True)
+    phone.screenshot(path=str(ART / "classroom-phone-portrait.png"))   # what the screen shows
+    phone.screenshot(path=str(ART / "classroom-phone-portrait-page.png"), full_page=True)
 
     # a touch drag on a slider detaches the phone as a mouse drag does
     phone.locator("#pbr-phone input[name=roughness]").scroll_into_view_if_needed()
