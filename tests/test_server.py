@@ -126,7 +126,7 @@ def test_probe_over_websocket_matches_the_cli_reference(client):
         ws.send_text(json.dumps({"type": "probe", "view": DEMO, "seq": 5, "size": 128, "x": 80, "y": 40,
                                  "params": {"roughness": 0.4}}))
         p = text(ws)
-    assert p["type"] == "probe" and p["seq"] == 5 and p["on_surface"]
+    assert p["type"] == "probe" and p["seq"] == 5 and p["on_surface"], p
     P = demo_of(DEMO).validate({"roughness": 0.4})
     n, _ = scene.sphere_pixels(128)
     t, Lo = scene.shade(n[40, 80][None], n[40, 80][None], P)
