@@ -440,7 +440,7 @@ def _tone_curve(P, *, term, cos_weighted, log, at):
             "x_label": "input radiance L_o (log2, stops; 0 = 1.0)", "y_label": "displayed value (0..1)",
             "title": f"tone map {op}, encoding {enc}, exposure {ev:+g} EV",
             "series": [dict(label=f"{op} + {enc}", y=_lists(y), channel=None, color="#ffd166", current=True),
-                       dict(label=f"none + {enc} (clips)", y=_lists(clip), channel=None, color="#888888")],
+                       dict(label=f"none + {enc} (clips)", y=_lists(clip), channel=None, color="#888888", current=False)],
             "marks": {"L = 1": 0.0, **({"clips": float(first_clip)} if first_clip is not None else {})},
             "current": {"x": 0.0, "y": cur_y, "points": [{"label": "L = 1", "x": 0.0, "y": cur_y}]},
             "scale": {"log": False, "top": 1.0, "bottom": 0.0, "decades": LOG_DECADES},
@@ -580,13 +580,12 @@ def _casing(color, background="#ffffff"):
     return [pe.Stroke(linewidth=2.6, foreground="0.35"), pe.Normal()]
 
 
-def _y_marks(ax, main, x_right):
-    """y-valued marks (e.g. 1/pi on curve_D): horizontal lines, labelled at the right, above."""
+def _y_marks(ax, main, x_right=None):
+    """y-valued marks (e.g. 1/pi on curve_D): horizontal lines, labelled in the legend (a label
+    beside the line could lie over a curve)."""
     for name, m in main["marks"].items():
         if isinstance(m, dict) and isinstance(m.get("y"), (int, float)):
-            ax.axhline(m["y"], color="0.45", lw=0.9, ls="--", zorder=1)
-            ax.annotate(m.get("label", name), (x_right, m["y"]), xytext=(-3, 2), textcoords="offset points",
-                        ha="right", va="bottom", fontsize=7, color="0.3")
+            ax.axhline(m["y"], color="0.45", lw=0.9, ls="--", zorder=1, label=m.get("label", name))
 
 
 def _draw_curve(fig, main, others, log):
@@ -594,8 +593,8 @@ def _draw_curve(fig, main, others, log):
     kind = main["kind"]
     for i, (d, lab) in enumerate([(main, None)] + others):
         for s in d["series"]:
-            if lab is not None and kind == "curve_F" and not s.get("current"):
-                continue  # the materials are the same for every parameter set
+            if lab is not None and s.get("current") is False:
+                continue  # reference curves (the materials, no tone map) are the same for every parameter set
             st = _style(s, None if lab is None else i - 1, "#1f4e9a")
             if lab is None and kind == "curve_F" and not s.get("current"):
                 st = dict(color=s["color"], lw=1.3, path_effects=_casing(s["color"]))
@@ -605,13 +604,13 @@ def _draw_curve(fig, main, others, log):
                     ax.fill_between(d["x"], s["y_lo"], s["y_hi"], color="0.55", alpha=0.25, lw=0)
             elif lab is None and kind == "curve_F":
                 st = dict(color=s["color"] or "k", lw=2.2)
-            ax.plot(d["x"], s["y"], label=s["label"] if lab is None else f"{lab} {s['channel'] or ''}".strip(), **st)
+            ax.plot(d["x"], s["y"], label=s["label"] if lab is None else f"{lab}: {s['label']}", **st)
     cur = main["current"]
     pts = cur.get("points") or [{"label": "current" + (" (luminance)" if isinstance(cur["y"], list) else ""), "x": cur["x"],
                                  "y": cur["y"] if not isinstance(cur["y"], list) else float(luminance(cur["y"]))}]
     unit = " stops" if kind == "tone_curve" else " deg"
     for p, marker in zip(pts, "osD^v"):  # labelled in the legend, never over a curve
-        ax.plot([p["x"]], [p["y"]], marker, color="k", ms=5, zorder=5, ls="none",
+        ax.plot([p["x"]], [p["y"]], marker, color="k", ms=5, zorder=5, ls="none", clip_on=False,
                 label=f"{p['label']}: {p['x']:.1f}{unit}, {p['y']:.4g}")
     ax.axvline(cur["x"], color="0.5", lw=0.8, ls=":")
     _y_marks(ax, main, TONE_STOPS if kind == "tone_curve" else 90)
@@ -633,7 +632,7 @@ def _draw_curve(fig, main, others, log):
         fig.legend(loc="outside right upper", ncol=1, fontsize=6.5, framealpha=0.8,
                    title="F0: current, deck's materials", title_fontsize=6.5)
     else:
-        ax.legend(fontsize=7, framealpha=0.8, loc="best")
+        fig.legend(fontsize=7, framealpha=0.8, loc="outside lower center", ncol=2)  # never over a curve
 
 
 def _draw_albedo(fig, main, others):
@@ -660,4 +659,4 @@ def _draw_albedo(fig, main, others):
     ax.set_ylabel(main["y_label"])
     ax.set_title(main["title"] + f"\nk mode: {pr['k_mode']}", fontsize=9)
     ax.grid(True, lw=0.4, alpha=0.5)
-    ax.legend(fontsize=7, loc="lower left", framealpha=0.8)
+    fig.legend(fontsize=7, loc="outside lower center", ncol=2, framealpha=0.8)  # never over a curve
