@@ -169,6 +169,15 @@ def test_presenter_drives_followers_detach_and_snap_back(room):
         assert p.inner_text(f"#{DEMO} .plot-panel-curve_D button.pin") == "Pin (1)"
     assert page_a.evaluate("window.__pbrClassroom.detached") is False
 
+    # the pixel the lecturer hovers is read on the followers' pages too, and marked
+    box = presenter.locator(f"#{DEMO} canvas.frame").bounding_box()
+    presenter.mouse.move(box["x"] + box["width"] * 0.5, box["y"] + box["height"] * 0.45)
+    page_b.wait_for_function(f"document.querySelector('#{DEMO} .probe table') !== null", timeout=10000)
+    assert page_b.is_visible(f"#{DEMO} .classroom-probe")
+    assert "n\u00b7l" in page_b.inner_text(f"#{DEMO} .probe")
+    presenter.mouse.move(5, 5)
+    page_b.wait_for_function(f"document.querySelector('#{DEMO} .classroom-probe').hidden", timeout=10000)
+
     # a late joiner lands on the current slide with the current state
     late = open_page(room, "late", url.audience)
     late.wait_for_function(f"Reveal.getCurrentSlide().id === '{DEMO}'", timeout=10000)
@@ -222,8 +231,12 @@ def test_forged_presenter_messages_from_the_audience_are_refused(room):
     page_b.wait_for_timeout(400)
     assert param(page_b, "roughness") == r and current(page_b) == DEMO
     assert param(presenter, "roughness") == r
-    # the audience's routes never show the token
+    # the server's output has the token once: the presenter link it printed at start, nothing else
     token = room["url"].presenter.split("#presenter=")[1]
+    port = room["url"].rsplit(":", 1)[1]
+    log = (ROOT / "build" / f"serve-{port}.log").read_text()
+    assert log.count(token) == 1, log[-2000:]
+    # the audience's routes never show the token
     for path in ("/", "/api/classroom", "/api/classroom/qr.svg", "/static/classroom.js"):
         with urllib.request.urlopen(room["url"] + path) as resp:
             assert token.encode() not in resp.read(), path
