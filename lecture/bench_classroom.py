@@ -11,7 +11,9 @@ parameters, latest wins (one frame in flight, the newest state waiting), as the 
 - classroom_renders_per_state: frame renders the server's workers ran during the drag (its
   /metrics) per distinct state delivered to anyone (every request here has the same size and
   quality); 1 when identical requests are rendered once and fanned out (below 1 where the frame
-  cache serves a revisited state).
+  cache serves a revisited state). Under load the server renders drafts smaller (192 px), so one
+  state can reach some at 320 and others at 192: classroom_renders_per_state_and_size counts
+  renders per distinct (state, size) delivered.
 - classroom_followers_max: the largest N of 30, 100, 300 whose p95 stays under 100 ms.
 """
 from __future__ import annotations
@@ -52,6 +54,7 @@ class Follower:
     def __init__(self, ws_base: str):
         self.ws_base = ws_base
         self.arrivals: list[tuple[int, float]] = []   # (frame seq, time)
+        self.sizes: list[tuple[int, int]] = []        # (frame seq, frame size)
         self.in_flight = False
         self.pending = None                            # the newest state's (seq, params)
         self.states = 0
@@ -91,6 +94,7 @@ class Follower:
             n = struct.unpack("<I", data[:4])[0]
             header = json.loads(data[4:4 + n])
             self.arrivals.append((header["seq"], time.perf_counter()))
+            self.sizes.append((header["seq"], header.get("size", 0)))
             self.in_flight = False
             if self.pending is not None:
                 await self._request()
@@ -122,13 +126,14 @@ async def _drive(url: str, token: str, n: int, events: int, run: int = 0) -> dic
             raise SystemExit(f"bench: the presenter token was refused: {msg['message']}")
     pframes = await websockets.connect(base + "/ws", max_size=1 << 22)
 
-    presenter_frames: list[int] = []
+    presenter_frames: list[tuple[int, int]] = []   # (seq, size)
 
     async def drain(ws, seqs=None):
         async for data in ws:
             if seqs is not None and not isinstance(data, str):
                 n = struct.unpack("<I", data[:4])[0]
-                seqs.append(json.loads(data[4:4 + n])["seq"])
+                hd = json.loads(data[4:4 + n])
+                seqs.append((hd["seq"], hd.get("size", 0)))
     drains = [asyncio.create_task(drain(p)), asyncio.create_task(drain(pframes, presenter_frames))]
     # warm-up: a few states, so the first frames' set-up is not timed
     for i in range(5):
@@ -167,14 +172,15 @@ async def _drive(url: str, token: str, n: int, events: int, run: int = 0) -> dic
             lat.append(worst * 1e3)
     # the distinct states that reached anyone (a state every socket skipped, latest wins, is
     # rendered for nobody)
-    delivered = {states[s] for s in presenter_frames if s in states}
-    for arr in arrivals:
-        delivered |= {states[s] for s, _ in arr if s in states}
+    got = presenter_frames + [x for f in followers for x in f.sizes]
+    delivered = {states[s] for s, _ in got if s in states}
+    delivered_sized = {(states[s], size) for s, size in got if s in states}
     out = {"p50": _pct(lat, 50), "p95": _pct(lat, 95), "missed": missed, "inputs": len(sent),
            "frames_per_follower": float(np.mean([len(a) for a in arrivals])),
            "states_per_follower": float(np.mean([f.states for f in followers]))}
     if renders0 is not None and renders1 is not None:
         out["renders_per_state"] = (renders1 - renders0) / max(1, len(delivered))
+        out["renders_per_state_and_size"] = (renders1 - renders0) / max(1, len(delivered_sized))
     for t in drains:
         t.cancel()
     await p.close(); await pframes.close()
@@ -200,6 +206,7 @@ def bench_classroom(results: dict, events: int = 240, counts=(30, 100, 300)):
             results[f"classroom_{n}_followers_frames_each"] = r["frames_per_follower"]
             if n == 30:
                 results["classroom_renders_per_state"] = r.get("renders_per_state")
+                results["classroom_renders_per_state_and_size"] = r.get("renders_per_state_and_size")
             if r["p95"] is not None and r["p95"] < 100 and not r["missed"]:
                 best = n
             else:

@@ -213,7 +213,8 @@ def create_app(render_workers: int | None = None, warm: bool = True, classroom=N
 
     if classroom is not None:  # `serve --classroom`: lecture.classroom's routes (state sync, QR)
         from .classroom import mount
-        mount(app, classroom, _demos, lambda: [s.id for s in load_deck(SLIDES_DIR)])
+        mount(app, classroom, _demos, lambda: [s.id for s in load_deck(SLIDES_DIR)],
+              origin_ok=lambda ws: _origin_allowed(ws.headers.get("origin"), ws.headers.get("host"), origins))
     return app
 
 
