@@ -14,6 +14,8 @@ parameters, latest wins (one frame in flight, the newest state waiting), as the 
   cache serves a revisited state). Under load the server renders drafts smaller (192 px), so one
   state can reach some at 320 and others at 192: classroom_renders_per_state_and_size counts
   renders per distinct (state, size) delivered.
+- classroom_<N>_followers_state_ms_p95: the same for the state alone (the classroom socket's
+  part: presenter input to the newest state at the last follower, no frame).
 - classroom_followers_max: the largest N of 30, 100, 300 whose p95 stays under 100 ms.
 """
 from __future__ import annotations
@@ -55,6 +57,7 @@ class Follower:
         self.ws_base = ws_base
         self.arrivals: list[tuple[int, float]] = []   # (frame seq, time)
         self.sizes: list[tuple[int, int]] = []        # (frame seq, frame size)
+        self.state_times: list[tuple[int, float]] = []  # (state seq, time it arrived)
         self.in_flight = False
         self.pending = None                            # the newest state's (seq, params)
         self.states = 0
@@ -73,6 +76,8 @@ class Follower:
                 continue
             self.states += 1
             self.ready.set()
+            if msg["seq"] is not None:
+                self.state_times.append((msg["seq"], time.perf_counter()))
             d = msg["demos"].get(DEMO)
             if d is None or msg["seq"] is None:
                 continue
@@ -175,7 +180,20 @@ async def _drive(url: str, token: str, n: int, events: int, run: int = 0) -> dic
     got = presenter_frames + [x for f in followers for x in f.sizes]
     delivered = {states[s] for s, _ in got if s in states}
     delivered_sized = {(states[s], size) for s, size in got if s in states}
+    # the state alone: presenter input to the newest state at the last follower (no frame)
+    state_lat = []
+    for seq, t in sent.items():
+        worst = 0.0
+        for f in followers:
+            ts = [ta for (s, ta) in f.state_times if s >= seq and ta >= t]
+            if not ts:
+                worst = None
+                break
+            worst = max(worst, min(ts) - t)
+        if worst is not None:
+            state_lat.append(worst * 1e3)
     out = {"p50": _pct(lat, 50), "p95": _pct(lat, 95), "missed": missed, "inputs": len(sent),
+           "state_p95": _pct(state_lat, 95),
            "frames_per_follower": float(np.mean([len(a) for a in arrivals])),
            "states_per_follower": float(np.mean([f.states for f in followers]))}
     if renders0 is not None and renders1 is not None:
@@ -203,6 +221,7 @@ def bench_classroom(results: dict, events: int = 240, counts=(30, 100, 300)):
             results[f"classroom_{n}_followers_ms_p50"] = r["p50"]
             results[f"classroom_{n}_followers_ms_p95"] = r["p95"]
             results[f"classroom_{n}_followers_missed"] = r["missed"]
+            results[f"classroom_{n}_followers_state_ms_p95"] = r["state_p95"]
             results[f"classroom_{n}_followers_frames_each"] = r["frames_per_follower"]
             if n == 30:
                 results["classroom_renders_per_state"] = r.get("renders_per_state")
