@@ -299,12 +299,21 @@
       };
       let leg = build(false), lh = leg ? leg.offsetHeight : 0;
       if (leg && lh > 0.38 * H && specs.some((p) => p.serie && p.serie.material)) { leg = build(true); lh = leg ? leg.offsetHeight : 0; }
-      const rows = leg ? [...leg.querySelectorAll("tr")] : [];
-      const colW = Math.max(0, ...rows.map((r) => r.offsetWidth)) + 8, colH = rows.reduce((a, r) => a + r.offsetHeight, 0);
-      if (leg && lh > 0.45 * H && W > 1.25 * H && colW < 0.5 * W && colH <= H - 4) {
+      // below or beside (in as many columns as its height needs): whichever leaves the larger plot area
+      const rows = leg ? [...leg.querySelectorAll("tr")] : [], series = rows.filter((r) => !r.classList.contains("pbr-note"));
+      const colW = Math.max(0, ...series.map((r) => r.offsetWidth)) + 12, rowH = Math.max(1, ...series.map((r) => r.offsetHeight));
+      // the note wraps to the column's width (two rows)
+      const perCol = Math.max(1, Math.floor((H - 6) / rowH)), cols = Math.ceil((rows.length + (rows.length > series.length ? 1 : 0)) / perCol);
+      const legW = cols * colW;
+      const axesW = 60 + sc.tick * 3, axesH = 3 * sc.tick + 34;  // room the axes take, roughly
+      const below = W * Math.max(0, H - lh - axesH), beside = Math.max(0, W - legW - axesW) * (H - axesH);
+      st.legendChoice = { W, H, lh, legW, colW, perCol, cols, below, beside };
+      if (leg && lh > 0.3 * H && legW <= 0.6 * W && beside > 1.15 * below) {
         host.classList.add("side");
-        leg.style.width = colW + "px";
-        st.u.setSize({ width: W - colW, height: H - 2 });
+        leg.style.width = legW + "px";
+        leg.style.setProperty("--legend-rows", perCol);
+        leg.style.setProperty("--legend-col", colW - 12 + "px");
+        st.u.setSize({ width: W - legW, height: H - 2 });
       } else st.u.setSize({ width: W, height: Math.max(40, H - lh - 2) });
       {  // an axis label longer than its side is cut to its symbol (the part before ':')
         const m = document.createElement("canvas").getContext("2d"); m.font = font(sc.label);
@@ -317,7 +326,7 @@
           }
         }
       }
-      st.fits = !(leg && leg.offsetHeight > 0.6 * H && !host.classList.contains("side"));
+      st.fits = !(leg && (host.classList.contains("side") ? leg.offsetHeight > H + 1 : leg.offsetHeight > 0.6 * H));
       canvas.dataset.plotFits = st.fits ? "yes" : "no";  // no: the box is too small for the chart and its legend at this text size
       st.sig = sig; st.W = W; st.H = H; st.specs0 = specs;
       // the legend's rows (uPlot leaves out the x series when the legend is not live)
@@ -490,5 +499,6 @@
   if (window.Reveal && Reveal.on) Reveal.on("resize", () => requestAnimationFrame(redrawAll));
 
   const chart = (canvas) => (STATES.get(canvas) || {}).u || null;  // the uPlot instance (tests)
-  window.PBRPlot = { draw, readout, fmt, title: (k) => TITLES[k] || k, minTextPx, MIN_TEXT_PX, redrawAll, chart, drawMs };
+  const legendLayout = (canvas) => (STATES.get(canvas) || {}).legendChoice || null;  // how the legend was placed (tests)
+  window.PBRPlot = { draw, readout, fmt, title: (k) => TITLES[k] || k, minTextPx, MIN_TEXT_PX, redrawAll, chart, drawMs, legendLayout };
 })();
