@@ -655,3 +655,148 @@ def test_reflectance_equation_opens_on_the_cosine_alone():
     m = cov > 0
     assert np.allclose(value[m][:, 0], expect[m]) and np.allclose(value[..., 0], value[..., 2])
     assert value[m].max() > 0.99 and (value[m][:, 0] == 0).any()
+
+
+# -- measured materials (lecture/materials.py) -----------------------------------------------------
+HOFFMAN_F0 = {name: lin for name, lin, _, _ in DECK_F0 if name in METALS}  # Hoffman 2010, Table 1
+FILAMENT_F0_SRGB = {  # the Filament documentation, "F0 for common metals" (sRGB-encoded)
+    "Silver": (0.97, 0.96, 0.91), "Aluminium": (0.91, 0.92, 0.92), "Titanium": (0.76, 0.73, 0.69),
+    "Iron": (0.77, 0.78, 0.78), "Platinum": (0.83, 0.81, 0.78), "Gold": (1.00, 0.85, 0.57),
+    "Copper": (0.97, 0.74, 0.62),
+}
+
+
+def test_exact_fresnel_at_normal_incidence():
+    from lecture import materials
+    n, k = np.linspace(0.1, 3.0, 7), np.linspace(0.0, 8.0, 7)
+    assert np.allclose(materials.fresnel_conductor(1.0, n + 1j * k), materials.f0_normal_incidence(n, k))
+    assert np.isclose(materials.fresnel_conductor(1.0, 1.5), 0.04)  # glass, as the Fresnel slide says
+    assert np.allclose(materials.fresnel_conductor(0.0, n + 1j * k), 1.0)  # grazing
+    # Brewster's angle of glass: r_p = 0, the unpolarised reflectance is half of r_s^2
+    c = np.cos(np.arctan(1.5))
+    cos_t = np.sqrt(1 - (1 - c * c) / 2.25)
+    rs = (c - 1.5 * cos_t) / (c + 1.5 * cos_t)
+    assert np.isclose(materials.fresnel_conductor(c, 1.5), 0.5 * rs * rs)
+    # Schlick's approximation, which the shader uses, is within 0.04 of it for glass (an approximation)
+    mu = np.linspace(0.05, 1, 20)
+    err = np.abs(brdf.F_Schlick(mu, np.array([0.04]))[..., 0] - materials.fresnel_conductor(mu, 1.5))
+    assert 0.01 < err.max() < 0.04
+
+
+def test_measured_f0_through_colour_science():
+    """A perfect reflector integrates to white, a flat 0.5 to linear 0.5; the metals' F0 are 0.5 and
+    up (Hoffman 2010), never in the 0.2-0.4 no man's land."""
+    from lecture import materials
+    ones = np.ones_like(materials.WAVELENGTHS_NM)
+    assert np.allclose(materials.spectrum_to_linear_srgb(ones), 1.0, atol=2e-3)
+    assert np.allclose(materials.spectrum_to_linear_srgb(0.5 * ones), 0.5, atol=1e-3)
+    for row in materials.table():
+        lin = np.clip(row["linear"], 0, 1)
+        Y = float(np.dot(row["linear"], [0.2126, 0.7152, 0.0722]))  # the reflectance the eye sees
+        assert Y >= materials.METAL_F0_MIN and not materials.NO_MANS_LAND[0] <= Y <= materials.NO_MANS_LAND[1], row["metal"]
+        assert np.allclose(row["srgb"], _encode(lin)), row["metal"]
+
+
+def test_measured_f0_against_hoffman_and_filament():
+    """Within 0.02 of Hoffman 2010 (linear) and Filament (sRGB) where a measurement reproduces them;
+    every other pair is named in the slide's notes with both numbers."""
+    from lecture import materials
+    rows = {r["metal"]: r for r in materials.table()}
+    close = set()
+    gaps = {}
+    for ref, table, key in (("Hoffman", HOFFMAN_F0, "linear"), ("Filament", FILAMENT_F0_SRGB, "srgb")):
+        for metal, published in table.items():
+            ours = np.clip(rows[metal][key], 0, 1)
+            d = float(np.abs(ours - published).max())
+            (close.add((ref, metal)) if d <= 0.02 else gaps.__setitem__((ref, metal), d))
+    assert close == {("Hoffman", "Iron"), ("Hoffman", "Copper"), ("Hoffman", "Aluminium"),
+                     ("Hoffman", "Silver"), ("Filament", "Iron"), ("Filament", "Platinum")}, close
+    notes = _text(BY_ID["material-values"])
+    for (ref, metal), d in gaps.items():
+        bullet = next((b for b in re.split(r" - ", notes) if b.startswith(metal)), "")
+        assert ref in bullet, f"the notes do not explain {ref}'s {metal}"
+        published = (HOFFMAN_F0 if ref == "Hoffman" else FILAMENT_F0_SRGB)[metal]
+        assert ", ".join(f"{x:.2f}" for x in published) in bullet, (ref, metal)
+
+
+def test_material_values_slide_is_the_computation():
+    """The table is lecture/materials.py's output beside the published values; each preset applies
+    the measured F0 as the albedo of a metal."""
+    from lecture import materials
+    s = BY_ID["material-values"]
+    head, rows = _table_rows(s.body)
+    computed = {r["metal"]: r for r in materials.table()}
+    assert [r[0] for r in rows] == [m for m in computed if m in HOFFMAN_F0 or m in FILAMENT_F0_SRGB]
+    for row in rows:
+        r = computed[row[0]]
+        lin = [v for v, _ in _numbers(row[1])]
+        assert np.allclose(lin, r["linear"], atol=0.005 + 1e-9), row[0]
+        assert np.allclose([v for v, _ in _numbers(row[2])], r["srgb"], atol=0.005 + 1e-9), row[0]
+        for cell, table, ours in ((row[3], HOFFMAN_F0, np.clip(r["linear"], 0, 1)),
+                                  (row[4], FILAMENT_F0_SRGB, r["srgb"])):
+            if row[0] not in table:
+                assert cell == "-", row[0]
+                continue
+            vals = _numbers(cell)
+            assert [v for v, _ in vals] == list(table[row[0]]), row[0]
+            for (v, bold), o in zip(vals, ours):
+                assert bold == (abs(v - o) > 0.02 + 1e-9), (row[0], v, o)
+        assert materials.METALS[row[0].lower()].page in row[5] or materials.METALS[row[0].lower()].source.split(",")[0] in row[5]
+    presets = {p["label"]: p["set"] for p in s.demo.presets}
+    for metal, r in computed.items():
+        P = s.demo.validate(presets[f"{metal} (measured)"])
+        assert P["metalness"] == 1.0 and tuple(P["albedo"]) == materials.albedo(metal), metal
+    dielectric = [p for p in presets.values() if p["metalness"] == 0.0]
+    assert dielectric and all(0.03 <= min(p["albedo"]) and max(p["albedo"]) <= 0.87 for p in dielectric)
+    nml = next(p for label, p in presets.items() if "no man" in label.lower())
+    lo, hi = materials.NO_MANS_LAND
+    assert all(lo <= x <= hi for x in nml["albedo"])
+    text = _text(s)
+    for phrase in ("Hoffman 2010", "Filament", "no man's land", "D65", "CIE 1931", "Polyanskiy 2024", "binary"):
+        assert phrase in text, phrase
+
+
+def test_materials_work_offline():
+    """The (n, k) tables ship inside the pinned package: no network at run time."""
+    import socket
+
+    from lecture import materials
+    real = socket.socket
+    def refuse(*a, **k):  # noqa: E306
+        raise AssertionError("lecture.materials opened a socket")
+    socket.socket = refuse
+    try:
+        materials.nk.cache_clear()
+        materials._f0.cache_clear()
+        assert materials.measured_f0("iron").shape == (3,)
+    finally:
+        socket.socket = real
+    assert "refractiveindex==" in (ROOT / "constraints.txt").read_text()
+    assert '"refractiveindex==' in (ROOT / "pyproject.toml").read_text()
+
+
+def test_radiometry_slide_states_what_the_code_does():
+    """Solid angle of the hemisphere 2 pi; Lambert's albedo/pi integrates to the albedo; the BRDF
+    is reciprocal; the full view is the integrand f_r L_i (n.l)."""
+    from lecture import plots, scene
+    s = BY_ID["radiometry"]
+    th = np.linspace(0, np.pi / 2, 2001)
+    assert np.isclose(np.trapezoid(np.sin(th), th) * 2 * np.pi, 2 * np.pi)
+    assert np.isclose(np.trapezoid(np.cos(th) * np.sin(th), th) * 2 * np.pi, np.pi)  # so albedo/pi -> albedo
+    P = s.demo.validate({"roughness": 0.4})
+    rng = np.random.default_rng(1)
+    d = rng.normal(size=(2, 200, 3))
+    d[..., 2] = np.abs(d[..., 2]) + 0.05
+    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    a = plots.local_terms(P, d[0], d[1]).f_r
+    b = plots.local_terms(P, d[1], d[0]).f_r
+    assert np.allclose(a, b, rtol=1e-9), "f_r(l, v) = f_r(v, l)"
+    full, cov = scene.render_sphere(s.demo.defaults(), 48)
+    n, _ = scene.sphere_pixels(48)
+    t, _ = scene.shade(n, n, s.demo.defaults())
+    integrand = t.f_r * t.Li * np.maximum(t.NoL, 0)[..., None]
+    m = cov > 0
+    assert np.allclose(full[m], integrand[m]) and full[m].max() > 0
+    assert "1/\\text{sr}" in s.body and "Nicodemus et al. 1977" in s.notes
+    assert s.file > BY_ID["references"].file  # an addition, after the deck's own slides
+    assert "(addition)" in s.title and "(addition)" in BY_ID["material-values"].title
