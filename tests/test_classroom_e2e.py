@@ -36,7 +36,7 @@ def open_page(room, name, url, **ctx):
     context = room["browser"].new_context(**({"viewport": {"width": 1280, "height": 720}} | ctx))
     page = context.new_page()
     problems = watch(page)
-    page.goto(url)
+    page.goto(url, wait_until="domcontentloaded", timeout=60000)
     page.wait_for_function("window.Reveal && Reveal.isReady() && window.__pbrClassroom && window.__pbrClassroom.ws "
                            "&& window.__pbrClassroom.ws.readyState === 1", timeout=30000)
     room["pages"][name] = (page, problems)
@@ -211,6 +211,26 @@ def test_student_paced_and_back_to_the_lecturer(room):
     page_a.wait_for_function(f"Reveal.getCurrentSlide().id === '{DEMO}' && !window.__pbrClassroom.detached")
 
 
+def test_fragments_follow(room):
+    presenter, _ = room["pages"]["presenter"]
+    followers = [room["pages"][k][0] for k in ("a", "b")]
+    goto_slide(presenter, "inputs")
+    shown = "document.querySelectorAll('#inputs .fragment.visible').length"
+    for p in followers:
+        p.wait_for_function("Reveal.getCurrentSlide().id === 'inputs'", timeout=10000)
+    presenter.evaluate("Reveal.navigateFragment(-1)")  # every fragment hidden
+    assert presenter.evaluate(shown) == 0
+    for p in followers:
+        p.wait_for_function(f"{shown} === 0", timeout=10000)
+    presenter.evaluate("Reveal.nextFragment()")
+    assert presenter.evaluate(shown) == 1
+    for p in followers:
+        p.wait_for_function(f"{shown} === 1", timeout=10000)
+    goto_slide(presenter, DEMO)
+    for p in followers:
+        p.wait_for_function(f"Reveal.getCurrentSlide().id === '{DEMO}'", timeout=10000)
+
+
 def test_forged_presenter_messages_from_the_audience_are_refused(room):
     presenter, _ = room["pages"]["presenter"]
     page_b, _ = room["pages"]["b"]
@@ -231,6 +251,15 @@ def test_forged_presenter_messages_from_the_audience_are_refused(room):
     page_b.wait_for_timeout(400)
     assert param(page_b, "roughness") == r and current(page_b) == DEMO
     assert param(presenter, "roughness") == r
+    # a wrong token in a presenter link: refused on the page, which follows like any other
+    wrong = open_page(room, "wrong", room["url"].audience + "#presenter=not-the-token")
+    wrong.wait_for_function("window.__pbrClassroom.stats.refused.some(m => m.includes('wrong presenter token'))", timeout=10000)
+    assert "wrong presenter token" in wrong.inner_text(".classroom-bar")
+    assert wrong.evaluate("window.__pbrClassroom.role") == "follower"
+    assert wrong.evaluate("sessionStorage.getItem('pbrPresenterToken')") is None and "not-the-token" not in wrong.url
+    wrong.wait_for_function(f"Reveal.getCurrentSlide().id === '{DEMO}'", timeout=10000)
+    wrong.context.close()
+    del room["pages"]["wrong"]
     # the server's output has the token once: the presenter link it printed at start, nothing else
     token = room["url"].presenter.split("#presenter=")[1]
     port = room["url"].rsplit(":", 1)[1]
