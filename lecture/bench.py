@@ -198,7 +198,13 @@ def bench_classroom(results: dict):
     run(results)
 
 
-SECTIONS = {"render": bench_render, "ibl": bench_ibl, "browser": bench_browser, "figures": bench_figures, "classroom": bench_classroom}
+def bench_server(results: dict):
+    from .bench_server import bench_server as run  # its own module (issue 13)
+    run(results)
+
+
+SECTIONS = {"render": bench_render, "ibl": bench_ibl, "browser": bench_browser, "figures": bench_figures, "classroom": bench_classroom,
+            "server": bench_server}
 
 
 def main(argv=None):

@@ -146,7 +146,8 @@ def create_app(render_workers: int | None = None, warm: bool = True, classroom=N
         return {"ok": True, "version": __version__, "pid": os.getpid(), "render_restarts": render_pool.restarts,
                 "lobe_restarts": lobe_pool.restarts, "clients": len(sessions),
                 "warm": render_pool.warmed() and lobe_pool.warmed(),
-                "workers": {p.name: [w.pid() for w in list(p.active) if w.ready()] for p in (render_pool, lobe_pool)}}
+                "workers": {p.name: [w.pid() for w in list(p.active) if w.ready()]
+                            for p in (render_pool, lobe_pool, heavy_pool)}}
 
     @app.get("/metrics")
     async def metrics_route():

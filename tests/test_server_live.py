@@ -263,6 +263,36 @@ def test_a_hung_render_worker_is_noticed_by_its_deadline_and_replaced(server):
             pass
 
 
+
+def _rss_mb(pid: int) -> float:
+    for line in open(f"/proc/{pid}/status"):
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024
+    return 0.0
+
+
+def test_memory_stays_bounded_whatever_texture_sizes_are_asked(server):
+    """Each distinct size used to keep ~80 MB (at 1024 px) in the server process for good. Now the
+    textures are made in the heavy worker, which keeps none, and the PNGs sit in the byte-bounded
+    cache (64 MB): the server stays within its start plus that cache plus a margin."""
+    h = _health(server)
+    start = _rss_mb(h["pid"])
+    heavy = None
+    for i, size in enumerate(range(420, 396, -1)):
+        with urllib.request.urlopen(f"{server}/api/texture/albedo.png?size={size}", timeout=120) as r:
+            assert r.status == 200 and r.read(8) == b"\x89PNG\r\n\x1a\n"
+        if i == 2:
+            heavy = _health(server)["workers"]["heavy"][0]
+            heavy_start = _rss_mb(heavy)
+    server_mb, heavy_mb = _rss_mb(h["pid"]) - start, _rss_mb(heavy) - heavy_start
+    print(f"after 24 texture sizes: server +{server_mb:.0f} MB, heavy worker +{heavy_mb:.0f} MB")
+    assert server_mb < 64 + 48, server_mb
+    assert heavy_mb < 48, heavy_mb
+    with urllib.request.urlopen(server + "/metrics", timeout=10) as r:
+        m = r.read().decode()
+    cache = float(re.search(r"^pbr_cache_bytes (\S+)", m, re.M).group(1))
+    assert 0 < cache <= 64 << 20
+
 def test_sigterm_stops_the_server_and_its_workers_without_a_traceback(server):
     h = _health(server)
     pid = h["pid"]
