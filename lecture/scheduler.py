@@ -276,4 +276,4 @@ class Scheduler:
 
 def params_key(P: dict) -> str:
     """A canonical text of validated parameters, for identity across connections."""
-    return json.dumps(P, sort_keys=True, separators=(",", ":"), default=str)
+    return repr(sorted(P.items()))

@@ -44,8 +44,14 @@ class BadRequest(ValueError):
     pass
 
 
+_demos_of: list = [None, {}]
+
+
 def _demos():
-    return {s.id: s.demo for s in load_deck(SLIDES_DIR) if s.demo is not None}
+    deck = load_deck(SLIDES_DIR)  # the same tuple while no slide file changed: its dict is kept
+    if _demos_of[0] is not deck:
+        _demos_of[:] = [deck, {s.id: s.demo for s in deck if s.demo is not None}]
+    return _demos_of[1]
 
 
 def _demo(view) -> object:
