@@ -6,12 +6,15 @@ PY := $(VENV)/bin/python
 HOST ?= 127.0.0.1
 PORT ?= 8000
 CLASSROOM_HOST ?= 0.0.0.0
+CLUSTER_DIR ?= build/cluster
 
 # Debian packages the project needs: Mesa's EGL/GL (headless rendering) and chromium (tests).
 SYSTEM_LIBS := libegl1 libegl-mesa0 libgl1-mesa-dri libgles2 libglib2.0-0 libxrender1 libxext6 libx11-6 libgomp1
 SYSTEM_TEST := chromium fonts-dejavu-core
+# several servers on one machine (make cluster and its test): Redis and nginx from Debian
+SYSTEM_CLUSTER := redis-server nginx
 
-.PHONY: setup system system-test serve classroom test bench figures lint clean
+.PHONY: setup system system-test system-cluster serve classroom cluster dist test bench figures lint clean
 
 setup: system $(VENV)/.installed node_modules/.installed
 
@@ -31,6 +34,9 @@ system:
 system-test:
 	$(call ensure_debs,$(SYSTEM_TEST))
 
+system-cluster:
+	$(call ensure_debs,$(SYSTEM_CLUSTER))
+
 $(VENV)/.installed: pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install -q --upgrade pip
@@ -48,7 +54,11 @@ serve: setup
 classroom: setup
 	$(VENV)/bin/pbr-lecture serve --classroom --host $(CLASSROOM_HOST) --port $(PORT)
 
-test: setup system-test
+# two servers (classroom mode, state in Redis) behind nginx on this machine; configs in build/cluster
+cluster: setup system-cluster
+	$(PY) -m lecture.cluster --host $(HOST) --port $(PORT) --dir $(CLUSTER_DIR)
+
+test: setup system-test system-cluster
 	$(PY) -m pytest -q -rs
 
 bench: setup system-test

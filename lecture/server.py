@@ -75,9 +75,10 @@ def _query_params(request: Request) -> dict:
     return {k: v for k, v in request.query_params.items() if k not in skip}
 
 
-def create_app(render_workers: int | None = None, warm: bool = True, classroom=None, spares: int = 1,
+def create_app(render_workers: int | None = None, warm: bool = True, classroom=None, spares: int | None = None,
                allow_origins: list[str] | None = None, cache_mb: int | None = None) -> FastAPI:
     n = render_workers or int(os.environ.get("PBR_RENDER_WORKERS", "2"))
+    spares = spares if spares is not None else int(os.environ.get("PBR_SPARES", "1"))
     render_pool = workers.Pool("render", n, jobs.init_render_worker, spares=spares, deadline=LIVE_DEADLINE_S)
     lobe_pool = workers.Pool("lobe", 1, jobs.init_lobe_worker, spares=spares, deadline=LOBE_DEADLINE_S)
     # exports, textures: one worker at a lower priority, started on first use, no spare
@@ -700,7 +701,8 @@ def serve(host: str = "127.0.0.1", port: int = 8000, classroom: bool = False,
     if classroom:
         from .classroom import make_room
         # several processes serving one room (make cluster) share a token and the balancer's address
-        room = make_room(host, port, token=os.environ.get("PBR_CLASSROOM_TOKEN") or None,
+        from .cluster import store_from_env  # in Redis when PBR_REDIS_URL is set, else in process
+        room = make_room(host, port, store=store_from_env(), token=os.environ.get("PBR_CLASSROOM_TOKEN") or None,
                          audience_url=os.environ.get("PBR_CLASSROOM_URL") or None)
         print(f"Classroom mode.\n  presenter (keep this link to yourself): {room.presenter_url}\n"
               f"  audience (on the title slide, with its QR code): {room.audience_url}", flush=True)
