@@ -58,6 +58,10 @@ classroom: setup
 cluster: setup system-cluster
 	$(PY) -m lecture.cluster --host $(HOST) --port $(PORT) --dir $(CLUSTER_DIR)
 
+# a wheel that brings the front-end assets, slides and shaders: pip install dist/*.whl && pbr-lecture serve
+dist: setup
+	$(PY) -m lecture.dist --out dist
+
 test: setup system-test system-cluster
 	$(PY) -m pytest -q -rs
 

@@ -34,6 +34,12 @@ from .scheduler import BUSY_DRAFT_SIZE, Client, Job, Refused, Scheduler, params_
 ROOT = Path(__file__).resolve().parent.parent
 WEB = Path(__file__).resolve().parent / "web"
 NODE_MODULES = Path(os.environ.get("PBR_NODE_MODULES", ROOT / "node_modules"))
+VENDORED = Path(__file__).resolve().parent / "vendor"  # in a wheel (make dist): <pkg>/ is that package's dist/
+
+
+def _vendor_dir(pkg: str) -> Path:
+    d = NODE_MODULES / pkg / "dist"
+    return d if d.is_dir() or not (VENDORED / pkg).is_dir() else VENDORED / pkg
 MAX_MESSAGE = 16 * 1024
 MIN_SIZE, MAX_SIZE, MAX_EXPORT = 32, 1024, 4096
 MESSAGE_TYPES = ("frame", "probe", "plot", "lobe")
@@ -116,13 +122,13 @@ def create_app(render_workers: int | None = None, warm: bool = True, classroom=N
     app.state.scheduler, app.state.metrics, app.state.sessions = scheduler, metrics, sessions
     app.mount("/static", StaticFiles(directory=WEB), name="static")
     for pkg in ("reveal.js", "katex", "uplot"):
-        d = NODE_MODULES / pkg / "dist"
+        d = _vendor_dir(pkg)
         if d.is_dir():
             app.mount(f"/vendor/{pkg}", CachedStaticFiles(directory=d), name=pkg)
 
     @app.get("/", response_class=HTMLResponse)
     async def index():
-        if not (NODE_MODULES / "reveal.js" / "dist").is_dir():
+        if not _vendor_dir("reveal.js").is_dir():
             return HTMLResponse("<h1>Front-end libraries missing</h1><p>Run <code>make serve</code> "
                                 "(it runs <code>npm ci</code>).</p>", status_code=500)
         return HTMLResponse(render_page(classroom=classroom is not None))

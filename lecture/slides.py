@@ -33,6 +33,8 @@ from mdit_py_plugins.dollarmath import dollarmath_plugin
 from .params import PARAMS, VIEWS, Param, ParamError, declared, validate
 
 SLIDES_DIR = Path(__file__).resolve().parent.parent / "slides"
+if not SLIDES_DIR.is_dir():  # installed as a wheel: the slides are shipped inside the package
+    SLIDES_DIR = Path(__file__).resolve().parent / "slides"
 PLOTS = ("polar", "lobe", "curve_D", "curve_G", "curve_F", "albedo", "tone_curve")
 # every demo can solo each term of the BRDF: these follow the views a slide declares
 SOLO_VIEWS = ("D", "G", "F", "specular", "diffuse", "full")
