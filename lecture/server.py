@@ -34,6 +34,12 @@ from .scheduler import BUSY_DRAFT_SIZE, Client, Job, Refused, Scheduler, params_
 ROOT = Path(__file__).resolve().parent.parent
 WEB = Path(__file__).resolve().parent / "web"
 NODE_MODULES = Path(os.environ.get("PBR_NODE_MODULES", ROOT / "node_modules"))
+VENDORED = Path(__file__).resolve().parent / "vendor"  # in a wheel (make dist): <pkg>/ is that package's dist/
+
+
+def _vendor_dir(pkg: str) -> Path:
+    d = NODE_MODULES / pkg / "dist"
+    return d if d.is_dir() or not (VENDORED / pkg).is_dir() else VENDORED / pkg
 MAX_MESSAGE = 16 * 1024
 MIN_SIZE, MAX_SIZE, MAX_EXPORT = 32, 1024, 4096
 MESSAGE_TYPES = ("frame", "probe", "plot", "lobe")
@@ -44,8 +50,14 @@ class BadRequest(ValueError):
     pass
 
 
+_demos_of: list = [None, {}]
+
+
 def _demos():
-    return {s.id: s.demo for s in load_deck(SLIDES_DIR) if s.demo is not None}
+    deck = load_deck(SLIDES_DIR)  # the same tuple while no slide file changed: its dict is kept
+    if _demos_of[0] is not deck:
+        _demos_of[:] = [deck, {s.id: s.demo for s in deck if s.demo is not None}]
+    return _demos_of[1]
 
 
 def _demo(view) -> object:
@@ -69,9 +81,10 @@ def _query_params(request: Request) -> dict:
     return {k: v for k, v in request.query_params.items() if k not in skip}
 
 
-def create_app(render_workers: int | None = None, warm: bool = True, classroom=None, spares: int = 1,
+def create_app(render_workers: int | None = None, warm: bool = True, classroom=None, spares: int | None = None,
                allow_origins: list[str] | None = None, cache_mb: int | None = None) -> FastAPI:
     n = render_workers or int(os.environ.get("PBR_RENDER_WORKERS", "2"))
+    spares = spares if spares is not None else int(os.environ.get("PBR_SPARES", "1"))
     render_pool = workers.Pool("render", n, jobs.init_render_worker, spares=spares, deadline=LIVE_DEADLINE_S)
     lobe_pool = workers.Pool("lobe", 1, jobs.init_lobe_worker, spares=spares, deadline=LOBE_DEADLINE_S)
     # exports, textures: one worker at a lower priority, started on first use, no spare
@@ -109,13 +122,13 @@ def create_app(render_workers: int | None = None, warm: bool = True, classroom=N
     app.state.scheduler, app.state.metrics, app.state.sessions = scheduler, metrics, sessions
     app.mount("/static", StaticFiles(directory=WEB), name="static")
     for pkg in ("reveal.js", "katex", "uplot"):
-        d = NODE_MODULES / pkg / "dist"
+        d = _vendor_dir(pkg)
         if d.is_dir():
             app.mount(f"/vendor/{pkg}", CachedStaticFiles(directory=d), name=pkg)
 
     @app.get("/", response_class=HTMLResponse)
     async def index():
-        if not (NODE_MODULES / "reveal.js" / "dist").is_dir():
+        if not _vendor_dir("reveal.js").is_dir():
             return HTMLResponse("<h1>Front-end libraries missing</h1><p>Run <code>make serve</code> "
                                 "(it runs <code>npm ci</code>).</p>", status_code=500)
         return HTMLResponse(render_page(classroom=classroom is not None))
@@ -146,7 +159,8 @@ def create_app(render_workers: int | None = None, warm: bool = True, classroom=N
         return {"ok": True, "version": __version__, "pid": os.getpid(), "render_restarts": render_pool.restarts,
                 "lobe_restarts": lobe_pool.restarts, "clients": len(sessions),
                 "warm": render_pool.warmed() and lobe_pool.warmed(),
-                "workers": {p.name: [w.pid() for w in list(p.active) if w.ready()] for p in (render_pool, lobe_pool)}}
+                "workers": {p.name: [w.pid() for w in list(p.active) if w.ready()]
+                            for p in (render_pool, lobe_pool, heavy_pool)}}
 
     @app.get("/metrics")
     async def metrics_route():
@@ -693,7 +707,8 @@ def serve(host: str = "127.0.0.1", port: int = 8000, classroom: bool = False,
     if classroom:
         from .classroom import make_room
         # several processes serving one room (make cluster) share a token and the balancer's address
-        room = make_room(host, port, token=os.environ.get("PBR_CLASSROOM_TOKEN") or None,
+        from .cluster import store_from_env  # in Redis when PBR_REDIS_URL is set, else in process
+        room = make_room(host, port, store=store_from_env(), token=os.environ.get("PBR_CLASSROOM_TOKEN") or None,
                          audience_url=os.environ.get("PBR_CLASSROOM_URL") or None)
         print(f"Classroom mode.\n  presenter (keep this link to yourself): {room.presenter_url}\n"
               f"  audience (on the title slide, with its QR code): {room.audience_url}", flush=True)
