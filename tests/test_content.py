@@ -800,3 +800,20 @@ def test_radiometry_slide_states_what_the_code_does():
     assert "1/\\text{sr}" in s.body and "Nicodemus et al. 1977" in s.notes
     assert s.file > BY_ID["references"].file  # an addition, after the deck's own slides
     assert "(addition)" in s.title and "(addition)" in BY_ID["material-values"].title
+
+
+def test_tonemap_comparison_reads_the_right_way_round():
+    """240: at the demo's defaults ACES + sRGB shows the highlight without clipping and the lit side
+    in the display's middle range; the comparison (no tone map, no encoding) is much darker."""
+    from lecture import display, scene
+    d = BY_ID["tonemap"].demo
+    P = d.defaults()
+    Q = d.validate(d.compare["set"])
+    lo, cov = scene.render_sphere(P, 64)
+    m = cov > 0.99
+    show = lambda R: display.displayValue(lo, 1, 1.0, False, R["exposure"], R["tonemap"], R["encoding"])  # noqa: E731
+    right, wrong = show(P)[m], show(Q)[m]
+    lit = display.luminance(lo[m]) > 0.05 * display.luminance(lo[m]).max()
+    assert right.max() < 0.95, "the tone map rolls the highlight off before it clips"
+    assert 0.2 < np.median(right[lit]) < 0.7, "the lit side in the display's middle range, not washed out"
+    assert np.median(right[lit]) > np.median(wrong[lit]) + 0.1, "without the encoding the ball is too dark"
