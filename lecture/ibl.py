@@ -63,6 +63,15 @@ def sky(height: int = 256) -> np.ndarray:
     zenith, horizon = np.array([0.18, 0.35, 0.85]), np.array([0.85, 0.9, 1.0])
     sky_rgb = horizon * (1 - t[..., None]) + zenith * t[..., None]
     ground = np.array([0.22, 0.18, 0.13]) * (0.6 + 0.4 * np.clip(-y * 4, 0, 1))[..., None]
+    # a tiled floor one unit below the eye (tiles of one unit): its squares come back curved in a
+    # mirror ball, so a silver ball stands out from the flat floor seen behind it; the contrast
+    # fades towards the horizon, where the tiles would be finer than a pixel
+    below = np.minimum(y, -1e-6)
+    fx, fz = d[..., 0] / -below, d[..., 2] / -below
+    # the fractional part, smoothed over a tenth of a tile so the edges do not alias
+    sx, sz = np.sin(np.pi * fx), np.sin(np.pi * fz)
+    tile = np.clip(4.0 * sx * sz, -1.0, 1.0)
+    ground = ground * (1.0 + 0.45 * tile * np.clip(-y * 3.0, 0.0, 1.0))[..., None]
     blend = np.clip(y * 40 + 0.5, 0, 1)[..., None]  # a soft horizon, ~1.5 degrees
     env = ground * (1 - blend) + sky_rgb * blend
     cos_sun = d @ SUN_DIRECTION

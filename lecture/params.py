@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass, replace
 from typing import Any
 
-VIEWS = ("full", "D", "G1_l", "G1_v", "G", "F", "specular", "diffuse", "normal", "tangent_normal")
+VIEWS = ("full", "D", "G1_l", "G1_v", "G", "F", "specular", "diffuse", "normal", "tangent_normal", "kd")
 VIEW_HELP = {
     "full": "L_o: f_r * L_i * (n.l), summed over the lights, the deck's reflectance equation",
     "D": "Trowbridge-Reitz GGX normal distribution D(h)",
@@ -23,6 +23,7 @@ VIEW_HELP = {
     "diffuse": "Lambert diffuse k_d albedo / pi, k_d as diffuse_coupling says (default (1 - F)(1 - metalness))",
     "normal": "the shading normal n as colour, n * 0.5 + 0.5 (the perturbed normal when a normal map is on)",
     "tangent_normal": "the normal map's tangent-space normal n_t (after strength) as colour, n_t * 0.5 + 0.5",
+    "kd": "k_d, the diffuse weight diffuse_coupling gives (what the specular leaves for the diffuse; 1 - F by default)",
 }
 
 

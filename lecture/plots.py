@@ -22,7 +22,7 @@ from . import brdf, scene
 from .display import LOG_DECADES, luminance, nice_ceiling
 
 PLOTS = ("polar", "curve_D", "curve_G", "curve_F", "albedo", "tone_curve")  # 2D; "lobe" is 3D, lecture/lobe.py
-TERMS = ("full", "D", "G1_l", "G1_v", "G", "F", "specular", "diffuse")
+TERMS = ("full", "D", "G1_l", "G1_v", "G", "F", "specular", "diffuse", "kd")
 FORMATS = ("png", "svg", "pdf")
 N = np.array([0.0, 0.0, 1.0])
 
@@ -47,6 +47,7 @@ TERM_LABEL = {
     "G1_v": ("G1(n.v)", "Schlick-GGX masking towards the viewer", ""),
     "G": ("G", "Smith G = G1(n.v) G1(n.l)", ""),
     "F": ("F", "Fresnel-Schlick F(h.v)", ""),
+    "kd": ("k_d", "diffuse weight k_d (diffuse_coupling)", ""),
 }
 CHANNELS = (("R", "#d62728"), ("G", "#2ca02c"), ("B", "#1f77b4"))
 OVERLAY_COLORS = ("#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#7f7f7f")
@@ -87,7 +88,8 @@ def term_value(t: scene.Terms, term: str, cos_weighted: bool = False) -> np.ndar
     s = lambda x: np.repeat(np.asarray(x)[..., None], 3, axis=-1)  # noqa: E731
     val = {"full": lambda: t.f_r, "D": lambda: s(t.D), "G1_l": lambda: s(t.G1_l),
            "G1_v": lambda: s(t.G1_v), "G": lambda: s(t.G), "F": lambda: t.F,
-           "specular": lambda: t.specular, "diffuse": lambda: t.diffuse}[term]()
+           "specular": lambda: t.specular, "diffuse": lambda: t.diffuse,
+           "kd": lambda: np.broadcast_to(t.kd, np.shape(t.F))}[term]()
     if cos_weighted:
         val = val * np.maximum(t.NoL, 0.0)[..., None]
     return np.asarray(val, float)
@@ -149,7 +151,9 @@ def _params_summary(P):
     F0 = brdf.F0_Metalness(np.asarray(P["albedo"], float), P["metalness"], P["f0_dielectric"])
     return {"roughness": float(P["roughness"]), "alpha": alpha, "alpha_remap": bool(P["alpha_remap"]),
             "k": k, "k_mode": P["k_mode"], "metalness": float(P["metalness"]),
-            "F0": _lists(F0), "light_theta": float(P["light_theta"]), "light_phi": float(P["light_phi"])}
+            "F0": _lists(F0), "light_theta": float(P["light_theta"]), "light_phi": float(P["light_phi"]),
+            "g_model": P["g_model"], "diffuse_coupling": P["diffuse_coupling"],
+            "energy_compensation": bool(P["energy_compensation"])}
 
 
 def _current(P, at, term, cos_weighted):
@@ -270,19 +274,50 @@ def _curve_D(P, *, term, cos_weighted, log, at):
             "current": cur, "scale": _scale(y, log), "params": _params_summary(P)}
 
 
+G_LABELS = {"schlick_ggx": "Schlick-GGX", "smith_separable": "exact Smith, separable",
+            "smith_correlated": "exact Smith, height-correlated"}
+
+
 def _curve_G(P, *, term, cos_weighted, log, at):
     x = _UNIFORM_90
+    c = np.cos(np.radians(x))
     t, cur = _current(P, at, "G", False)
-    y = brdf.G1_SchlickGGX(np.cos(np.radians(x)), t.k)
+    alpha = t.alpha
+    g = P["g_model"]
     cur.update(x=cur["theta_v"], y=float(t.G1_v[0]), points=[
         {"label": "G1(n.l)", "x": cur["theta_l"], "y": float(t.G1_l[0])},
         {"label": "G1(n.v)", "x": cur["theta_v"], "y": float(t.G1_v[0])}])
     kdesc = "(roughness + 1)^2 / 8" if P["k_mode"] == "direct" else "alpha / 2"
+    k_direct = float(brdf.k_Direct(P["roughness"]))
+    k_ibl = float(brdf.k_IBL(alpha))
+    exact = brdf.G1_SmithGGX(c, alpha)
+    schlick_direct = brdf.G1_SchlickGGX(c, k_direct)
+    schlick_ibl = brdf.G1_SchlickGGX(c, k_ibl)
+    if g == "schlick_ggx":
+        first = _series(f"G1, Schlick-GGX, k = {t.k:.4g}", brdf.G1_SchlickGGX(c, t.k), current=True)
+        title = f"Schlick-GGX G1, k = {kdesc} = {t.k:.4g}"
+    else:
+        first = _series(f"G1, exact Smith, alpha = {alpha:.4g}", exact, current=True)
+        title = f"{G_LABELS[g]}: G1 = 2 n.x / (n.x + sqrt(alpha^2 + (1 - alpha^2)(n.x)^2)), alpha = {alpha:.4g}"
+    # the others, for comparison: exact Smith against Schlick-GGX with either k
+    others = []
+    if g == "schlick_ggx":
+        others += _series(f"G1, exact Smith, alpha = {alpha:.4g}", exact, color="#2ca02c", current=False)
+    if g != "schlick_ggx" or P["k_mode"] != "direct":
+        others += _series(f"G1, Schlick-GGX, k = (r + 1)^2 / 8 = {k_direct:.4g}", schlick_direct, color="#d62728", current=False)
+    if g != "schlick_ggx" or P["k_mode"] != "ibl":
+        others += _series(f"G1, Schlick-GGX, k = alpha / 2 = {k_ibl:.4g}", schlick_ibl, color="#ff7f0e", current=False)
+    # G itself against the view angle, with the light where it is: the separable and the
+    # height-correlated forms differ here (G1 alone cannot show it)
+    NoL = float(t.NoL[0])
+    G_v = scene.geometryTerms(g, c, NoL, alpha, t.k)[2]
+    others += _series(f"G({G_LABELS[g]}) against theta_v, light at theta_l = {cur['theta_l']:.0f} deg", G_v,
+                      color="#9467bd", current=False)
     return {"kind": "curve_G", "term": "G1", "x": _lists(x), "x_label": "theta: angle between n and l or v (deg)",
-            "y_label": "G1 (unitless)", "title": f"Schlick-GGX G1, k = {kdesc} = {t.k:.4g}",
-            "series": _series(f"G1, k = {t.k:.4g}", y),
+            "y_label": "G1, G (unitless)", "title": title, "g_model": g,
+            "series": first + others,
             "marks": {"light": cur["theta_l"], "view": cur["theta_v"]},
-            "current": cur, "scale": _scale(y, log), "params": _params_summary(P)}
+            "current": cur, "scale": _scale(first[0]["y"], log), "params": _params_summary(P)}
 
 
 # Line styles (dash patterns in CSS px, scaled by the line width in matplotlib) that tell apart
@@ -352,6 +387,16 @@ def _curve_F(P, *, term, cos_weighted, log, at):
 
 
 # -- directional albedo (white furnace) -----------------------------------------------------------
+ALBEDO_X = np.linspace(0.0, 1.0, 51)  # n.v
+# (label, g_model, k_mode): the models the albedo plot compares, beside the chosen one compensated
+ALBEDO_MODELS = (
+    ("exact Smith (height-correlated)", "smith_correlated", "ibl"),
+    ("Schlick-GGX, k = (r + 1)^2 / 8 (point lights)", "schlick_ggx", "direct"),
+    ("Schlick-GGX, k = alpha / 2 (IBL)", "schlick_ggx", "ibl"),
+)
+ALBEDO_COLORS = ("#1f77b4", "#d62728", "#ff7f0e", "#2ca02c")
+
+
 @functools.lru_cache(maxsize=1)
 def _stratified_u(m=ALBEDO_SAMPLES):
     c = (np.arange(m) + 0.5) / m
@@ -359,12 +404,13 @@ def _stratified_u(m=ALBEDO_SAMPLES):
     return u1.ravel(), u2.ravel()
 
 
-def specular_albedo(roughness, NoV, alpha_remap=True, k_mode="direct") -> np.ndarray:
+def specular_albedo(roughness, NoV, alpha_remap=True, k_mode="direct", g_model="schlick_ggx") -> np.ndarray:
     """E(v) = int f_spec(v, l) (n.l) dl with F = 1 (the white furnace), for arrays roughness (R,)
     and NoV (V,) -> (R, V), by deterministic stratified importance sampling of GGX: half vectors
     from D(h)(n.h) on a centred 64 x 64 grid, l = reflect(-v, h), weight f (n.l) / pdf(l) with
-    pdf(l) = D (n.h) / (4 h.v), f from brdf.Specular_CookTorrance. 1 - E is the energy single
-    scattering loses (no multiple bounces between microfacets)."""
+    pdf(l) = D (n.h) / (4 h.v), f from brdf.Specular_CookTorrance and the G of g_model
+    (scene.geometryTerms). 1 - E is the energy the model loses. An estimator independent of the
+    DFG tables the plot reads (lecture.ibl.dfg_table), used to check them."""
     r = np.atleast_1d(np.asarray(roughness, float))[:, None, None]
     NoV = np.atleast_1d(np.asarray(NoV, float))[None, :, None]
     u1, u2 = _stratified_u()
@@ -378,41 +424,92 @@ def specular_albedo(roughness, NoV, alpha_remap=True, k_mode="direct") -> np.nda
     HoV = sinH * cphi * sinV + NoH * NoV  # v = (sinV, 0, NoV), h = (sinH cos phi, sinH sin phi, NoH)
     NoL = 2.0 * HoV * NoH - NoV
     D = brdf.D_GGX(NoH, sinH * sinH, alpha)
-    G = brdf.G_Smith(NoV, NoL, k)
+    G = scene.geometryTerms(g_model, NoV, NoL, alpha, k)[2]
     f = brdf.Specular_CookTorrance(D, np.ones(1), G, NoV, NoL)[..., 0]
     pdf = D * NoH / (4.0 * np.maximum(HoV, 1e-12))
     w = np.where((NoL > 0) & (HoV > 0), f * np.maximum(NoL, 0.0) / pdf, 0.0)
     return w.mean(axis=-1)
 
 
-@functools.lru_cache(maxsize=8)
-def _albedo_table(alpha_remap: bool, k_mode: str):
-    return specular_albedo(ALBEDO_ROUGHNESS, np.array(ALBEDO_NOV), alpha_remap, k_mode)
+def _tables(g_model, k_mode, alpha_remap):
+    from .ibl import dfg_tables
+    return dfg_tables(g_model, k_mode, alpha_remap)[0]
+
+
+def albedo_AB(P, NoV, g_model, k_mode) -> np.ndarray:
+    """(A, B) at n.v (any shape) and P's roughness from the DFG table of (g_model, k_mode) that
+    the shader reads, bilinear as on the GPU."""
+    table = _tables(g_model, k_mode, P["alpha_remap"])
+    NoV = np.asarray(NoV, float)
+    rough = np.full(NoV.shape, math.sqrt(float(brdf.alphaFromRoughness(P["roughness"], P["alpha_remap"]))))
+    return scene.dfgLUT(table, np.maximum(NoV, brdf.MIN_NOV), rough)
+
+
+def albedo_from_AB(AB, F0=1.0, compensated=False) -> np.ndarray:
+    """E = F0 A + B, times 1 + F0 (1 / E_ss - 1) when compensated; F0 a scalar (-> AB's shape
+    less its last axis) or an (3,) colour (-> ... x 3)."""
+    F0 = np.asarray(F0, float)
+    E = brdf.SpecularAlbedo(np.atleast_1d(F0), AB)
+    if compensated:
+        E = E * brdf.EnergyCompensation(np.atleast_1d(F0), AB[..., 0] + AB[..., 1])
+    return E[..., 0] if F0.ndim == 0 else E
+
+
+def directional_albedo(P, NoV, g_model, k_mode, F0=1.0, compensated=False) -> np.ndarray:
+    """E(n.v) of the specular lobe at P's roughness, from the DFG table of (g_model, k_mode) that
+    the shader reads (bilinear, as on the GPU): F0 A + B, times 1 + F0 (1 / E_ss - 1) when
+    compensated. F0 a scalar (grey) or (3,) colour -> shape NoV.shape (+ (3,))."""
+    return albedo_from_AB(albedo_AB(P, NoV, g_model, k_mode), F0, compensated)
 
 
 def warm():
-    """Precompute the tables that do not depend on the sliders (a few hundred ms, once)."""
-    for remap in (True, False):
-        for k in ("direct", "ibl"):
-            _albedo_table(remap, k)
+    """Precompute the tables that do not depend on the sliders (about a second, once): the DFG
+    tables of the albedo plot's models with the default remap."""
+    for _, g, k in ALBEDO_MODELS:
+        _tables(g, k, True)
     _material_curves()
 
 
 def _albedo(P, *, term, cos_weighted, log, at):
-    table = _albedo_table(bool(P["alpha_remap"]), P["k_mode"])
-    v, l = _config(P, at)
+    """E(n.v) of the specular lobe at the current roughness, for exact Smith, Schlick-GGX with
+    either k and the chosen G compensated, each with F = 1 (the white furnace: 1 - E is lost) and
+    with the slide's F0 (dashed; the luminance of a coloured F0)."""
+    x = ALBEDO_X
+    F0 = brdf.F0_Metalness(np.asarray(P["albedo"], float), P["metalness"], P["f0_dielectric"])
+    grey = float(np.ptp(F0)) <= 1e-12
+    f0_label = f"F0 = {F0[0]:.3g}" if grey else "F0 = (" + ", ".join(f"{c:.3g}" for c in F0) + "), luminance"
+    g_chosen = P["g_model"]
+    chosen = {"schlick_ggx": "Schlick-GGX, k = " + ("(r + 1)^2 / 8" if P["k_mode"] == "direct" else "alpha / 2"),
+              "smith_separable": "exact Smith (separable)", "smith_correlated": "exact Smith (height-correlated)"}[g_chosen]
+    models = [(label, g, k, False) for label, g, k in ALBEDO_MODELS]
+    models.append((f"compensated ({chosen})", g_chosen, P["k_mode"], True))
+    v, _ = _config(P, at)
     nov_cur = float(np.clip(v[2], 0.0, 1.0))
-    now = specular_albedo([P["roughness"]], list(ALBEDO_NOV) + [nov_cur], P["alpha_remap"], P["k_mode"])[0]
-    series = [dict(label=f"n.v = {nv:g}", y=_lists(table[:, i]), channel=None, color=None, NoV=nv)
-              for i, nv in enumerate(ALBEDO_NOV)]
-    cur = {"x": float(P["roughness"]), "y": float(now[0]), "NoV": nov_cur, "value": float(now[-1]),
-           "points": [{"label": f"n.v = {nv:g}", "x": float(P["roughness"]), "y": float(now[i])}
-                      for i, nv in enumerate(ALBEDO_NOV)]}
-    return {"kind": "albedo", "term": "specular", "x": _lists(ALBEDO_ROUGHNESS), "x_label": "roughness",
-            "y_label": "directional albedo E (unitless)",
-            "title": "Specular directional albedo with F = 1 (white furnace); 1 - E is lost",
-            "series": series, "marks": {"current": float(P["roughness"]),
-                                       "furnace": {"y": 1.0, "label": "E = 1: nothing lost"}},
+    series, points = [], []
+    xs = np.append(x, nov_cur)  # the curve and the current point, one lookup
+    AB_of = {}
+    for i, (label, g, k, comp) in enumerate(models):
+        key = (g, k if g == "schlick_ggx" else None)
+        if key not in AB_of:
+            AB_of[key] = albedo_AB(P, xs, g, k)
+        e1_all = albedo_from_AB(AB_of[key], 1.0, comp)
+        e1 = e1_all[:-1]
+        ef = albedo_from_AB(AB_of[key][:-1], F0, comp)
+        ef = ef[..., 0] if grey else luminance(ef)
+        color = ALBEDO_COLORS[i]
+        series.append(dict(label=f"{label}, F = 1", y=_lists(e1), channel=None, color=color,
+                           g_model=g, k_mode=k if g == "schlick_ggx" else None, compensated=comp, fresnel="1"))
+        series.append(dict(label=f"{label}, {f0_label}", y=_lists(ef), channel=None if grey else "luminance",
+                           color=color, dash=[6, 4], g_model=g, k_mode=k if g == "schlick_ggx" else None,
+                           compensated=comp, fresnel="F0"))
+        points.append({"label": f"{label}, F = 1", "x": nov_cur, "y": float(e1_all[-1])})
+    rough = float(P["roughness"])
+    cur = {"x": nov_cur, "y": points[-1]["y"], "NoV": nov_cur, "value": points[-1]["y"], "points": points}
+    return {"kind": "albedo", "term": "specular", "x": _lists(x), "x_label": "n.v (cosine of the view angle)",
+            "y_label": "directional albedo E(n.v) (unitless)",
+            "title": f"Specular directional albedo at roughness {rough:g}: F = 1 (white furnace; 1 - E is lost) "
+                     f"and {f0_label} (dashed)",
+            "series": series, "marks": {"current": nov_cur, "furnace": {"y": 1.0, "label": "E = 1: nothing lost"}},
             "current": cur, "scale": {"log": False, "top": 1.0, "bottom": 0.0, "decades": LOG_DECADES},
             "params": _params_summary(P)}
 
@@ -455,9 +552,10 @@ _META = {"png": {"Software": None}, "svg": {"Date": None, "Creator": None},
          "pdf": {"CreationDate": None, "ModDate": None, "Creator": None, "Producer": None}}
 _DIFF_KEYS = {  # the parameters each plot depends on: an overlay is labelled by those that differ
     "polar": ("view", "roughness", "metalness", "albedo", "f0_dielectric", "alpha_remap", "k_mode",
-              "light_theta", "light_phi"),
-    "curve_D": ("roughness", "alpha_remap"), "curve_G": ("roughness", "alpha_remap", "k_mode"),
-    "curve_F": ("metalness", "albedo", "f0_dielectric"), "albedo": ("alpha_remap", "k_mode"),
+              "light_theta", "light_phi", "g_model", "diffuse_coupling", "energy_compensation"),
+    "curve_D": ("roughness", "alpha_remap"), "curve_G": ("roughness", "alpha_remap", "k_mode", "g_model"),
+    "curve_F": ("metalness", "albedo", "f0_dielectric"),
+    "albedo": ("roughness", "alpha_remap", "k_mode", "g_model", "metalness", "albedo", "f0_dielectric"),
     "tone_curve": ("exposure", "tonemap", "encoding"),
 }
 
@@ -629,25 +727,31 @@ def _draw_curve(fig, main, others, log):
 def _draw_albedo(fig, main, others):
     ax = fig.add_subplot()
     x = np.asarray(main["x"])
-    blues = ("#08306b", "#2171b5", "#6baed6")
-    for j, s in enumerate(main["series"]):
-        ax.plot(x, s["y"], color=blues[j % 3], lw=1.8, label=s["label"])
+    for s in main["series"]:
+        st = dict(color=s["color"], lw=1.3 if s.get("dash") else 1.8)
+        if s.get("dash"):
+            st["dashes"] = [v / 1.3 for v in s["dash"]]  # px -> multiples of the line width
+        ax.plot(x, s["y"], label=s["label"], **st)
     first = np.asarray(main["series"][0]["y"])
-    ax.fill_between(x, first, 1.0, color="#fdae6b", alpha=0.35, lw=0, label="lost by single scattering (n.v = 1)")
+    ax.fill_between(x, first, 1.0, color="#fdae6b", alpha=0.35, lw=0,
+                    label=f"lost by single scattering ({main['series'][0]['label']})")
     for i, (d, lab) in enumerate(others):
         for j, s in enumerate(d["series"]):
-            ax.plot(x, s["y"], color=OVERLAY_COLORS[i % len(OVERLAY_COLORS)], lw=1.2, ls=("--", "-.", ":")[j % 3],
+            if s.get("dash"):
+                continue
+            ax.plot(x, s["y"], color=OVERLAY_COLORS[i % len(OVERLAY_COLORS)], lw=1.2, ls=("-.", ":")[j % 2],
                     label=f"{lab}, {s['label']}")
     _y_marks(ax, main, 1.0)  # E = 1, the furnace line: horizontal
     ax.axvline(main["current"]["x"], color="0.5", lw=0.8, ls=":")
     for p in main["current"]["points"]:
         ax.plot([p["x"]], [p["y"]], "o", color="k", ms=4, zorder=5)
-        ax.annotate(f"{p['y']:.3f}", (p["x"], p["y"]), textcoords="offset points", xytext=(5, -10), fontsize=7)
+        ax.annotate(f"{p['y']:.3f}", (p["x"], p["y"]), textcoords="offset points", xytext=(-28, -10), fontsize=7)
     pr = main["params"]
     ax.set_xlim(0, 1)
     ax.set_ylim(0, 1.08)
-    ax.set_xlabel("roughness" + (" (alpha = roughness^2)" if pr["alpha_remap"] else " (alpha = roughness)"))
+    ax.set_xlabel(main["x_label"])
     ax.set_ylabel(main["y_label"])
-    ax.set_title(main["title"] + f"\nk mode: {pr['k_mode']}", fontsize=9)
+    remap = "alpha = roughness^2" if pr["alpha_remap"] else "alpha = roughness"
+    ax.set_title(main["title"] + f"\n{remap}, alpha = {pr['alpha']:.3g}", fontsize=8)
     ax.grid(True, lw=0.4, alpha=0.5)
-    ax.legend(fontsize=7, loc="lower left", framealpha=0.8)
+    ax.legend(fontsize=6, loc="lower right", framealpha=0.8)

@@ -152,6 +152,7 @@ def viewValue(t: Terms, Lo, n, view: str, nt=None):
         "G": lambda: s(t.G), "F": lambda: t.F, "specular": lambda: t.specular,
         "diffuse": lambda: t.diffuse, "normal": lambda: n * 0.5 + 0.5,
         "tangent_normal": lambda: np.asarray(nt) * 0.5 + 0.5,
+        "kd": lambda: np.broadcast_to(t.kd, np.shape(t.F)),
     }[view]()
 
 

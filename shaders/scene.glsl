@@ -150,6 +150,7 @@ vec3 viewValue(Terms t, vec3 Lo, vec3 n, vec3 nt) {
     if (view == 6) return t.specular;
     if (view == 7) return t.diffuse;
     if (view == 8) return n * 0.5 + 0.5;
+    if (view == 10) return t.kd;
     return nt * 0.5 + 0.5;
 }
 

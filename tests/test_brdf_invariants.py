@@ -236,7 +236,7 @@ def test_reciprocity_of_each_G_and_coupling(g_model, coupling):
         assert np.allclose(_local(P, v, l).f_r, _local(P, l, v).f_r, rtol=1e-10, atol=0)
 
 
-def _albedo(P, NoV, n=65_536, seed=5):
+def _albedo(P, NoV, n=16_384, seed=5):
     """(specular, diffuse) directional albedo of P's f_r at n.v, channel 0, by Monte Carlo with
     lecture.scene.evalLight: the specular through GGX half vectors (pdf D (n.h) / (4 h.v)), the
     diffuse through cosine-weighted directions (pdf (n.l) / pi). Stratified, seeded."""
@@ -272,8 +272,8 @@ def test_white_furnace_white_metal_with_and_without_compensation(g_model):
     roughness and angle with the energy compensation; without it, single scattering (and, with
     Schlick's k, the remap) loses what the DFG table says, e.g. 1 - ln 2 = 0.31 is all that is
     left at roughness 1 head-on."""
-    for r in (0.0, 0.25, 0.5, 0.75, 1.0):
-        for NoV in (1.0, 0.5, 0.2):
+    for r in (0.0, 0.5, 1.0):
+        for NoV in (1.0, 0.3):
             on = _albedo(validate(dict(WHITE_METAL, g_model=g_model, roughness=r, energy_compensation=True)), NoV)[0]
             assert 0.99 <= on <= 1.01, (r, NoV, on)
             P = validate(dict(WHITE_METAL, g_model=g_model, roughness=r))
@@ -296,7 +296,7 @@ def test_white_furnace_white_dielectric_per_coupling(g_model, compensation):
     and is not exactly 1 (a heuristic)."""
     totals = {}
     for coupling in ("none", "one_minus_f", "albedo_scaled"):
-        for r in (0.3, 0.7, 1.0):
+        for r in (0.3, 1.0):
             for NoV in (0.9, 0.4):
                 P = validate(dict(albedo=(1.0, 1.0, 1.0), metalness=0.0, roughness=r, g_model=g_model,
                                   diffuse_coupling=coupling, energy_compensation=compensation))

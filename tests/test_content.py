@@ -175,9 +175,9 @@ def test_every_demo_validates():
 
 
 def test_term_slides_show_their_term_and_plot():
-    expect = {"ggx": ("D", "curve_D"), "schlick-ggx": ("G1_l", "curve_G"), "smith": ("G", "curve_G"),
+    expect = {"ggx": ("D", "curve_D"), "schlick-ggx": ("G1_l", "curve_G"), "smith": ("full", "curve_G"),
               "cook-torrance-specular": ("specular", "lobe"),
-              "energy-conservation": ("full", "albedo")}
+              "energy-conservation": ("kd", "albedo")}  # smith: the grey ball; energy: k_d beside F
     for sid, (view, plot) in expect.items():
         d = BY_ID[sid].demo
         assert d.views[0] == view and plot in d.plots, sid

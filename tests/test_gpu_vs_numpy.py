@@ -44,7 +44,7 @@ CONVENTIONS = [
     dict(diffuse_coupling="albedo_scaled", g_model="schlick_ggx", k_mode="direct", alpha_remap=False,
          roughness=0.25, light_theta=30, light_phi=45),
 ]
-CONVENTION_VIEWS = ("G1_l", "G1_v", "G", "specular", "diffuse", "full")
+CONVENTION_VIEWS = ("G1_l", "G1_v", "G", "specular", "diffuse", "kd", "full")
 
 
 def _h_well_conditioned(P):
@@ -79,7 +79,7 @@ def test_every_view_matches_numpy(gl, view, case):
     assert ok.all(), f"{view} {SWEEP[case]}: worst relative error {rel.max():.2e}"
     # an informative sweep: the compared values are not all zero
     # (a light behind the ball leaves its visible side unlit; a metal has no diffuse term)
-    if P["light_theta"] < 150 and not (view == "diffuse" and P["metalness"] == 1.0):
+    if P["light_theta"] < 150 and not (view in ("diffuse", "kd") and P["metalness"] == 1.0):
         assert np.abs(ref[inside]).max() > 1e-3
 
 
@@ -110,7 +110,7 @@ def _compare(gl, values):
     assert compared.sum() > 0.5 * inside.sum()
     ok, rel = _close(raw[..., :3][compared].astype(float), ref[compared])
     assert ok.all(), f"{values}: worst relative error {rel.max():.2e}"
-    if P["light_theta"] < 150 and not (P["view"] == "diffuse" and P["metalness"] == 1.0):
+    if P["light_theta"] < 150 and not (P["view"] in ("diffuse", "kd") and P["metalness"] == 1.0):
         assert np.abs(ref[inside]).max() > 1e-3
     return P, raw, ref, inside
 

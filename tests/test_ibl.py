@@ -203,15 +203,71 @@ def test_passes_and_framebuffer_churn_leave_gl_clean(gl):
 
 
 def test_the_ibl_slide_quotes_the_furnace_energy_the_code_computes():
-    """The slide's numbers for the energy lost in the furnace are the ones the code gives."""
+    """The slide's numbers for the energy lost in the furnace are the ones the code gives, for the
+    white ball its presets show, split into Schlick's share and single scattering's."""
     import re
     from lecture.slides import load_deck
-    from lecture.ibl import furnace_energy
     slide = next(s for s in load_deck() if s.id == "image-based-lighting")
-    m = re.search(r"reflects (\d+)% of the light at roughness 0\.5 and (\d+)% at roughness 1", slide.body)
+    text = " ".join((slide.body + " " + slide.notes).split())
+    m = re.search(r"roughness 0\.5: (\d+)% of the light comes back with Schlick-GGX .*?, (\d+)% with exact "
+                  r"Smith\. So (\d+)% is Schlick's loss, (\d+)% single scattering's\. At roughness 1: (\d+)% "
+                  r"\((\d+)% height-correlated\)\. With \*\*energy compensation\*\*: (\d+)%", text)
     assert m, "the slide no longer quantifies the furnace"
-    half, one = furnace_energy([0.5, 1.0])
-    assert int(m.group(1)) == round(100 * half) and int(m.group(2)) == round(100 * one)
+    pct = lambda x: round(100 * float(x))  # noqa: E731
+    schlick = ibl.furnace_energy([0.5, 1.0], g_model="schlick_ggx")
+    exact = ibl.furnace_energy([0.5, 1.0], g_model="smith_separable")
+    correlated = ibl.furnace_energy([0.5, 1.0], g_model="smith_correlated")
+    assert int(m.group(1)) == pct(schlick[0]) and int(m.group(2)) == pct(exact[0]) == pct(correlated[0])
+    assert int(m.group(3)) == pct(exact[0]) - pct(schlick[0]) and int(m.group(4)) == 100 - pct(exact[0])
+    assert int(m.group(5)) == pct(schlick[1]) and int(m.group(6)) == pct(correlated[1])
+    assert int(m.group(7)) == pct(ibl.furnace_energy([0.5], g_model="smith_correlated", energy_compensation=True)[0])
+    # the notes' numbers, each from the code
+    f2 = lambda x: f"{float(x):.2f}"  # noqa: E731
+    s0 = ibl.furnace_energy([0.0], g_model="schlick_ggx")[0]
+    for phrase in (f"{f2(s0)} at roughness 0, {f2(schlick[0])} at 0.5 and {f2(schlick[1])} at 1",
+                   f"with exact Smith {f2(exact[0])} at 0.5", f"{f2(exact[1])} (separable) or {f2(correlated[1])}",
+                   f"{f2(exact[0] - schlick[0])} is Schlick's approximation", f"{f2(1 - exact[0])} is single scattering's"):
+        assert phrase in text, phrase
+    # the demo's presets reproduce them: a white metal ball in the furnace at roughness 0.5
+    d = slide.demo
+    sets = {pr["label"]: d.validate(pr["set"]) for pr in d.presets}
+    white = sets["white metal ball in the furnace"]
+    assert white["environment"] == "furnace" and tuple(white["albedo"]) == (1.0, 1.0, 1.0)
+    assert white["metalness"] == 1.0 and white["roughness"] == 0.5 and white["lighting"] == "ibl"
+    assert sets["the same with exact Smith"]["g_model"] == "smith_correlated"
+    assert sets["the same, energy compensated"]["energy_compensation"] is True
+    assert tuple(d.defaults()["albedo"]) == (0.95, 0.93, 0.88)  # it opens silver
+
+
+def test_the_furnace_presets_render_the_slides_numbers(gl):
+    from lecture.slides import load_deck
+    d = next(s for s in load_deck() if s.id == "image-based-lighting").demo
+    want = {"white metal ball in the furnace": 0.80, "the same with exact Smith": 0.88, "the same, energy compensated": 1.0}
+    seen = 0
+    for pr in d.presets:
+        if pr["label"] in want:
+            raw = gl.render(d.validate(pr["set"]), SIZE, raw=True)
+            inside = raw[..., 3] >= 1
+            assert round(float(raw[..., 0][inside].mean()), 2) == want[pr["label"]], pr["label"]
+            seen += 1
+    assert seen == 3
+
+
+def test_the_silver_ball_stands_out_from_the_sky_behind_it(gl):
+    """The slide opens on a silver ball over the sky's tiled floor: across the lower half of its
+    silhouette the ball (the floor reflected, its squares curved) differs from the floor just
+    outside by ~26 code values on average (without the tiles ~10: the ball melts into the sky)."""
+    from lecture.slides import load_deck
+    d = next(s for s in load_deck() if s.id == "image-based-lighting").demo
+    img = gl.render(d.defaults(), SIZE)[..., :3].astype(float)
+    R = 1 / scene.SPHERE_FILL
+    px = lambda a, r: (int(round((np.cos(a) * r / R + 1) * SIZE / 2 - 0.5)),  # noqa: E731
+                       int(round((1 - np.sin(a) * r / R) * SIZE / 2 - 0.5)))
+    steps = []
+    for a in np.linspace(-0.95 * np.pi, -0.05 * np.pi, 40):
+        (xi, yi), (xo, yo) = px(a, 0.93), px(a, 1.07)
+        steps.append(np.abs(img[yi, xi] - img[yo, xo]).max())
+    assert np.mean(steps) > 18
 
 
 def test_in_the_furnace_a_perfect_mirror_disappears_into_its_backdrop(gl):

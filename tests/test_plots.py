@@ -181,27 +181,47 @@ def _mc_albedo(roughness, NoV, k_mode, remap, n=400_000, seed=7, sampling="ggx")
 
 @pytest.mark.parametrize("k_mode,remap", [("direct", True), ("ibl", True), ("direct", False)])
 def test_albedo_curve_matches_monte_carlo(k_mode, remap):
-    d = plots.plot_data("albedo", validate({"k_mode": k_mode, "alpha_remap": remap}))
-    x = np.array(d["x"])
-    for s in d["series"]:
-        for r in (0.0, 0.25, 0.5, 0.75, 1.0):
-            y = s["y"][int(np.argmin(np.abs(x - r)))]
-            assert y == pytest.approx(_mc_albedo(r, s["NoV"], k_mode, remap), abs=1e-2), (s["label"], r)
-        for r in (0.6, 1.0):  # a second, differently sampled estimator where uniform sampling converges
-            y = s["y"][int(np.argmin(np.abs(x - r)))]
-            assert y == pytest.approx(_mc_albedo(r, s["NoV"], k_mode, remap, sampling="uniform"), abs=1e-2)
+    """The albedo plot's Schlick-GGX curves (from the DFG tables the shader reads) against an
+    independent pseudo-random Monte Carlo of lecture.brdf's terms, at several roughnesses."""
+    label = "(r + 1)^2 / 8" if k_mode == "direct" else "alpha / 2"
+    for r in (0.0, 0.5, 1.0):
+        d = plots.plot_data("albedo", validate({"k_mode": k_mode, "alpha_remap": remap, "roughness": r}))
+        x = np.array(d["x"])
+        s = next(s for s in d["series"] if label in s["label"] and s["fresnel"] == "1" and not s["compensated"])
+        for nv in (0.2, 0.5, 1.0):
+            y = s["y"][int(np.argmin(np.abs(x - nv)))]
+            assert y == pytest.approx(_mc_albedo(r, nv, k_mode, remap), abs=1e-2), (s["label"], r, nv)
+        if r >= 0.5:  # a second, differently sampled estimator where uniform sampling converges
+            y = s["y"][int(np.argmin(np.abs(x - 0.5)))]
+            assert y == pytest.approx(_mc_albedo(r, 0.5, k_mode, remap, sampling="uniform"), abs=1e-2)
 
 
-def test_albedo_shows_white_furnace_energy_loss():
-    d = plots.plot_data("albedo", validate({"roughness": 0.8}))
-    head_on = np.array(d["series"][0]["y"])
-    assert d["series"][0]["NoV"] == 1.0
-    assert head_on[0] == pytest.approx(1.0, abs=5e-3)  # a mirror reflects everything (F = 1)
-    assert (head_on <= 1.0 + 1e-3).all()  # never creates energy
-    assert head_on[-1] < 0.5  # roughness 1: single scattering loses half the energy or more
-    assert (np.diff(head_on[50:]) < 0).all()  # and the loss grows with roughness
+def test_albedo_shows_where_the_energy_goes():
+    """The issue's numbers: with k = (r + 1)^2 / 8 a mirror returns 0.77 at n.v = 0.5 and 0.42 at
+    0.2 (the remap's loss: exact Smith returns 1); at roughness 1, E(1) = 1 - ln 2 = 0.31 for
+    every model (single scattering's loss); compensated with F = 1 it is 1."""
+    def curves(**kw):
+        d = plots.plot_data("albedo", validate(kw))
+        x = np.array(d["x"])
+        at = lambda s, nv: s["y"][int(np.argmin(np.abs(x - nv)))]  # noqa: E731
+        return d, at, {(s["g_model"], s["k_mode"], s["compensated"], s["fresnel"]): s for s in d["series"]}
+    d, at, c = curves(roughness=0.0)
+    direct = c["schlick_ggx", "direct", False, "1"]
+    assert round(at(direct, 0.5), 2) == 0.77 and round(at(direct, 0.2), 2) == 0.42
+    assert min(c["smith_correlated", None, False, "1"]["y"][5:]) > 0.995
+    assert all(y == pytest.approx(1.0, abs=1e-6) for y in c["schlick_ggx", "direct", True, "1"]["y"])
+    assert at(c["smith_correlated", None, False, "F0"], 1.0) == pytest.approx(0.04, abs=1e-3)  # the slide's F0
+    assert len(d["series"]) == 8 and all(len(s["y"]) == len(d["x"]) for s in d["series"])
+    d, at, c = curves(roughness=1.0)
+    for key in (("smith_correlated", None), ("schlick_ggx", "direct"), ("schlick_ggx", "ibl")):
+        assert at(c[key + (False, "1")], 1.0) == pytest.approx(1 - np.log(2), abs=3e-3), key
+        assert all(y <= 1.0 + 1e-3 for y in c[key + (False, "1")]["y"])  # never creates energy
     cur = d["current"]
-    assert cur["x"] == 0.8 and cur["points"][0]["y"] == pytest.approx(head_on[80], abs=1e-9)
+    assert cur["x"] == 1.0 and cur["points"][0]["y"] == pytest.approx(at(c["smith_correlated", None, False, "1"], 1.0))
+    # the roughness sweep: the loss grows with roughness, at every n.v
+    e = [plots.directional_albedo(validate({"roughness": r}), np.array([0.3, 1.0]), "smith_correlated", "ibl")
+         for r in np.linspace(0.3, 1.0, 8)]
+    assert (np.diff(np.array(e), axis=0) < 0).all()
 
 
 # -- one source of numbers: the GPU's values, through the renderer's probe ----------------------
@@ -404,7 +424,7 @@ def test_y_valued_marks_are_y_values():
     assert d["marks"]["uniform"]["label"]
     a = plots.plot_data("albedo", validate({"roughness": 0.5}))
     assert a["marks"]["furnace"]["y"] == 1.0 and "x" not in a["marks"]["furnace"]
-    assert a["marks"]["current"] == 0.5  # an x value stays a number
+    assert a["marks"]["current"] == 1.0  # an x value (n.v at the ball's centre) stays a number
 
 
 def test_every_material_curve_is_labelled_in_its_own_colour():

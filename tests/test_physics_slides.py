@@ -1,0 +1,117 @@
+"""Every number the energy and G slides (050, 090, 170, 180) state, against the code that computes
+it: the albedo plot's DFG tables (what the shader reads), checked against an independent
+estimator, and lecture.brdf's G terms. The image-based lighting slide's (260) are in test_ibl.py."""
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+
+from lecture import brdf, plots
+from lecture.params import validate
+from lecture.slides import load_deck
+
+BY_ID = {s.id: s for s in load_deck()}
+
+
+def _text(sid, with_help=True):
+    s = BY_ID[sid]
+    parts = [s.body, s.notes]
+    if with_help and s.demo is not None:
+        parts += [p.help for p in s.demo.params.values()]
+    return " ".join(" ".join(parts).split())
+
+
+def E(roughness, NoV, g_model="schlick_ggx", k_mode="direct", **kw):
+    """A white metal's specular albedo as the albedo plot shows it (the DFG table, F = 1)."""
+    P = validate({"roughness": roughness, **kw})
+    return float(plots.directional_albedo(P, np.array([NoV]), g_model, k_mode)[0])
+
+
+def f2(x):
+    return f"{x:.2f}"
+
+
+def test_the_albedo_plot_reads_what_an_independent_estimator_gives():
+    """The tables the slide's numbers come from agree with plots.specular_albedo (stratified
+    importance sampling of lecture.brdf's terms, no table) to 5e-3 where the slides quote them."""
+    for r, nv, g, k in ((0.0, 0.5, "schlick_ggx", "direct"), (0.0, 0.2, "schlick_ggx", "direct"),
+                        (1.0, 1.0, "smith_correlated", "ibl"), (0.5, 1.0, "smith_correlated", "ibl"),
+                        (0.5, 1.0, "schlick_ggx", "direct"), (0.0, 1.0, "smith_correlated", "ibl")):
+        ref = float(plots.specular_albedo([r], [nv], True, k, g)[0, 0])
+        assert E(r, nv, g, k) == pytest.approx(ref, abs=5e-3), (r, nv, g, k)
+
+
+def test_energy_slide_numbers():
+    text = _text("energy-conservation")
+    mirror_05, mirror_02 = E(0.0, 0.5), E(0.0, 0.2)
+    rough1 = E(1.0, 1.0, "smith_correlated", "ibl")
+    assert f2(rough1) == f2(1 - np.log(2)) == "0.31"
+    assert all(f2(E(1.0, 1.0, g, k)) == "0.31" for g, k in (("schlick_ggx", "direct"), ("schlick_ggx", "ibl"),
+                                                              ("smith_separable", "ibl")))
+    for phrase in (f"{f2(mirror_05)} at $n \\cdot v = 0.5$, exact Smith {E(0.0, 0.5, 'smith_correlated', 'ibl'):.0f}",
+                   f"a white metal keeps {f2(rough1)} head-on, {round(100 * (1 - rough1))}% lost",
+                   f"only {f2(mirror_05)} at n.v = 0.5 and {f2(mirror_02)} at n.v = 0.2",
+                   f"1 - ln 2 = {f2(1 - np.log(2))}", f"{round(100 * (1 - rough1))}% is lost"):
+        assert phrase in text, phrase
+    d = BY_ID["energy-conservation"].demo
+    assert d.views[:2] == ["kd", "F"] and d.compare["set"] == {"view": "F"} and "albedo" in d.plots
+    assert {"g_model", "diffuse_coupling", "energy_compensation"} <= set(d.params)
+
+
+def test_kd_beside_F_adds_up_to_one_on_the_energy_slide():
+    """The slide's first frame: k_d and, beside it, F; with the deck's coupling and metalness 0
+    they add up to 1 at every pixel (numpy mirror; the GPU is held to it in test_gpu_vs_numpy)."""
+    from lecture import scene
+    d = BY_ID["energy-conservation"].demo
+    P = d.defaults()
+    kd, cov = scene.render_sphere(P, 48)
+    F, _ = scene.render_sphere(d.validate({**d.compare["set"]}), 48)
+    inside = cov >= 1
+    assert np.allclose(kd[inside] + F[inside], 1.0, atol=1e-12)
+    assert F[inside].max() - F[inside].min() > 0.1  # F does change across the ball (light at 120 deg)
+
+
+def test_roughness_slide_numbers():
+    text = _text("input-roughness")
+    e = [E(r, 1.0, "smith_correlated", "ibl") for r in (0.0, 0.5, 1.0)]
+    assert f"returns {f2(e[0])} of the light at roughness 0, {f2(e[1])} at 0.5 and {f2(e[2])} at 1" in text
+    assert f"({f2(E(0.5, 1.0))} at roughness 0.5)" in text
+    assert "total energy does not" not in BY_ID["input-roughness"].body
+    assert "albedo" in BY_ID["input-roughness"].demo.plots
+
+
+def test_schlick_slide_numbers():
+    text = _text("schlick-ggx")
+    k0 = float(brdf.k_Direct(0.0))
+    g60, g75 = (float(brdf.G1_SchlickGGX(np.cos(np.radians(a)), k0)) for a in (60, 75))
+    exact = [float(brdf.G1_SmithGGX(np.cos(np.radians(a)), brdf.alphaFromRoughness(0.0))) for a in (60, 75)]
+    assert f"{k0:.3f}" == "0.137" and all(f2(x) == "1.00" for x in exact)
+    for phrase in (f"k = 1.045^2/8 = {k0:.3f}", f"G1 is {f2(g60)} at 60° and {f2(g75)} at 75°, where exact Smith is still {f2(exact[0])}",
+                   f"k = {k0:.3f} and G1 = {f2(g60)} at 60 degrees, {f2(g75)} at 75, where exact Smith is {f2(exact[1])}",
+                   f"a mirror returns {f2(E(0.0, 0.5))} of the light at n.v = 0.5", "much too dark"):
+        assert phrase in text, phrase
+    assert "k is about 1/8" not in text
+
+
+def test_smith_slide_numbers():
+    text = _text("smith")
+    v, l, r = 0.5, 0.2, 0.6
+    alpha = float(brdf.alphaFromRoughness(r))
+    deck = float(brdf.G_Smith(v, l, brdf.k_Direct(r)))
+    ibl_k = float(brdf.G_Smith(v, l, brdf.k_IBL(alpha)))
+    sep = float(brdf.G_SmithGGXSeparable(v, l, alpha))
+    cor = float(brdf.G_SmithGGXCorrelated(v, l, alpha))
+    assert m_ok(re.search(r"roughness 0\.6: (0\.\d\d) \(the deck's\), (0\.\d\d) separable exact, (0\.\d\d) correlated", text),
+                (deck, sep, cor))
+    assert f"gives G = {f2(deck)}, with k = alpha / 2 {f2(ibl_k)}, exact separable {f2(sep)}, height-correlated {f2(cor)}" in text
+    assert f"(alpha {alpha:.2f})" in text
+    d = BY_ID["smith"].demo
+    assert d.views[0] == "full" and d.compare["set"] == {"g_model": "smith_correlated"}
+    assert tuple(d.defaults()["albedo"]) == (0.5, 0.5, 0.5)  # the grey ball the deck points at
+
+
+def m_ok(m, values):
+    assert m, "the numbers are no longer on the slide"
+    return [float(x) for x in m.groups()] == [round(v, 2) for v in values]
