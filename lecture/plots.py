@@ -61,7 +61,7 @@ class PlotError(ValueError):
 def resolve_term(P: dict, term: str | None) -> str:
     """The term a plot shows: ``term`` or the demo's view; the 'normal' view plots the full f_r."""
     t = term or P["view"]
-    if t == "normal":
+    if t in ("normal", "tangent_normal", "n_dot_l"):  # views that are not a BRDF term
         t = "full"
     if t not in TERMS:
         raise PlotError(f"term={t!r} is not a known term: allowed {', '.join(TERMS)}")
@@ -357,7 +357,9 @@ def _material_curves():
             label = f"{name}, luminance of F0 ({', '.join(f'{v:g}' for v in f0)})"
         else:
             label = f"{name}, F0 {f0[0]:g}"
-        out.append(dict(label=label, y=_lists(luminance(F)), channel="luminance" if coloured else None,
+        short = label.split(", luminance")[0] + (", luminance" if coloured else "")  # the page's legend
+        out.append(dict(label=label, legend=short.replace(", F0", ""), y=_lists(luminance(F)),
+                        channel="luminance" if coloured else None,
                         rgb=_lists(F) if coloured else None, f0=list(f0), material=name,
                         color=material_colour(f0), **extra))
     for s, d in zip(out, _dashes([s["color"] for s in out])):
