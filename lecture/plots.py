@@ -294,25 +294,29 @@ def _curve_G(P, *, term, cos_weighted, log, at):
     schlick_direct = brdf.G1_SchlickGGX(c, k_direct)
     schlick_ibl = brdf.G1_SchlickGGX(c, k_ibl)
     if g == "schlick_ggx":
-        first = _series(f"G1, Schlick-GGX, k = {t.k:.4g}", brdf.G1_SchlickGGX(c, t.k), current=True)
+        first = _series(f"G1, Schlick-GGX, k = {t.k:.4g}", brdf.G1_SchlickGGX(c, t.k), current=True,
+                        legend=f"G1, Schlick, k = {t.k:.3g}")
         title = f"Schlick-GGX G1, k = {kdesc} = {t.k:.4g}"
     else:
-        first = _series(f"G1, exact Smith, alpha = {alpha:.4g}", exact, current=True)
+        first = _series(f"G1, exact Smith, alpha = {alpha:.4g}", exact, current=True, legend="G1, exact Smith")
         title = f"{G_LABELS[g]}: G1 = 2 n.x / (n.x + sqrt(alpha^2 + (1 - alpha^2)(n.x)^2)), alpha = {alpha:.4g}"
     # the others, for comparison: exact Smith against Schlick-GGX with either k
     others = []
     if g == "schlick_ggx":
-        others += _series(f"G1, exact Smith, alpha = {alpha:.4g}", exact, color="#2ca02c", current=False)
+        others += _series(f"G1, exact Smith, alpha = {alpha:.4g}", exact, color="#2ca02c", current=False,
+                          legend="G1, exact Smith")
     if g != "schlick_ggx" or P["k_mode"] != "direct":
-        others += _series(f"G1, Schlick-GGX, k = (r + 1)^2 / 8 = {k_direct:.4g}", schlick_direct, color="#d62728", current=False)
+        others += _series(f"G1, Schlick-GGX, k = (r + 1)^2 / 8 = {k_direct:.4g}", schlick_direct, color="#d62728",
+                          current=False, legend=f"G1, Schlick, k = {k_direct:.3g}")
     if g != "schlick_ggx" or P["k_mode"] != "ibl":
-        others += _series(f"G1, Schlick-GGX, k = alpha / 2 = {k_ibl:.4g}", schlick_ibl, color="#ff7f0e", current=False)
+        others += _series(f"G1, Schlick-GGX, k = alpha / 2 = {k_ibl:.4g}", schlick_ibl, color="#ff7f0e",
+                          current=False, legend=f"G1, Schlick, k = {k_ibl:.3g}")
     # G itself against the view angle, with the light where it is: the separable and the
     # height-correlated forms differ here (G1 alone cannot show it)
     NoL = float(t.NoL[0])
     G_v = scene.geometryTerms(g, c, NoL, alpha, t.k)[2]
-    others += _series(f"G({G_LABELS[g]}) against theta_v, light at theta_l = {cur['theta_l']:.0f} deg", G_v,
-                      color="#9467bd", current=False)
+    others += _series(f"G ({G_LABELS[g]}) against theta_v, light at theta_l = {cur['theta_l']:.0f} deg", G_v,
+                      color="#9467bd", current=False, legend=f"G at light {cur['theta_l']:.0f} deg")
     return {"kind": "curve_G", "term": "G1", "x": _lists(x), "x_label": "theta: angle between n and l or v (deg)",
             "y_label": "G1, G (unitless)", "title": title, "g_model": g,
             "series": first + others,
@@ -396,6 +400,7 @@ ALBEDO_MODELS = (
     ("Schlick-GGX, k = (r + 1)^2 / 8 (point lights)", "schlick_ggx", "direct"),
     ("Schlick-GGX, k = alpha / 2 (IBL)", "schlick_ggx", "ibl"),
 )
+ALBEDO_LEGEND = ("exact Smith", "Schlick, point k", "Schlick, IBL k", "compensated")  # short, for the legend
 ALBEDO_COLORS = ("#1f77b4", "#d62728", "#ff7f0e", "#2ca02c")
 
 
@@ -499,11 +504,12 @@ def _albedo(P, *, term, cos_weighted, log, at):
         ef = albedo_from_AB(AB_of[key][:-1], F0, comp)
         ef = ef[..., 0] if grey else luminance(ef)
         color = ALBEDO_COLORS[i]
-        series.append(dict(label=f"{label}, F = 1", y=_lists(e1), channel=None, color=color,
-                           g_model=g, k_mode=k if g == "schlick_ggx" else None, compensated=comp, fresnel="1"))
-        series.append(dict(label=f"{label}, {f0_label}", y=_lists(ef), channel=None if grey else "luminance",
-                           color=color, dash=[6, 4], g_model=g, k_mode=k if g == "schlick_ggx" else None,
-                           compensated=comp, fresnel="F0"))
+        series.append(dict(label=f"{label}, F = 1", legend=f"{ALBEDO_LEGEND[i]}, F = 1", y=_lists(e1),
+                           channel=None, color=color, g_model=g, k_mode=k if g == "schlick_ggx" else None,
+                           compensated=comp, fresnel="1"))
+        series.append(dict(label=f"{label}, {f0_label}", legend=f"{ALBEDO_LEGEND[i]}, F0",
+                           y=_lists(ef), channel=None if grey else "luminance", color=color, dash=[6, 4],
+                           g_model=g, k_mode=k if g == "schlick_ggx" else None, compensated=comp, fresnel="F0"))
         points.append({"label": f"{label}, F = 1", "x": nov_cur, "y": float(e1_all[-1])})
     rough = float(P["roughness"])
     cur = {"x": nov_cur, "y": points[-1]["y"], "NoV": nov_cur, "value": points[-1]["y"], "points": points}
