@@ -126,7 +126,7 @@ def test_probe_over_websocket_matches_the_cli_reference(client):
         ws.send_text(json.dumps({"type": "probe", "view": DEMO, "seq": 5, "size": 128, "x": 80, "y": 40,
                                  "params": {"roughness": 0.4}}))
         p = text(ws)
-    assert p["type"] == "probe" and p["seq"] == 5 and p["on_surface"]
+    assert p["type"] == "probe" and p["seq"] == 5 and p["on_surface"], p
     P = demo_of(DEMO).validate({"roughness": 0.4})
     n, _ = scene.sphere_pixels(128)
     t, Lo = scene.shade(n[40, 80][None], n[40, 80][None], P)
@@ -149,8 +149,8 @@ def test_killed_render_worker_is_replaced(client):
     pid = pool.warm()[0]
     os.kill(pid, signal.SIGKILL)
     time.sleep(0.2)
-    with client.websocket_connect("/ws") as ws:
-        ws.send_text(json.dumps({"view": DEMO, "seq": 1, "size": 64, "params": {}}))
+    with client.websocket_connect("/ws") as ws:  # parameters not rendered before: not from the cache
+        ws.send_text(json.dumps({"view": DEMO, "seq": 1, "size": 64, "params": {"roughness": 0.123}}))
         h, img = frame(ws)
     assert h["seq"] == 1 and img.std() > 3
     assert pool.restarts >= 1
