@@ -817,3 +817,25 @@ def test_tonemap_comparison_reads_the_right_way_round():
     assert right.max() < 0.95, "the tone map rolls the highlight off before it clips"
     assert 0.2 < np.median(right[lit]) < 0.7, "the lit side in the display's middle range, not washed out"
     assert np.median(right[lit]) > np.median(wrong[lit]) + 0.1, "without the encoding the ball is too dark"
+
+
+def test_inputs_notes_state_the_textures_values():
+    """070: bricks' linear red 0.35-0.70 with green and blue below 0.25, mortar about 0.5."""
+    from lecture import textures
+    m = textures._material(256)
+    albedo, rough, metal = m["albedo"], m["roughness"], m["metalness"] > 0.5
+    mortar = (rough >= 0.949) & ~metal
+    bricks = ~mortar & ~metal
+    assert 0.35 <= albedo[bricks][:, 0].min() and albedo[bricks][:, 0].max() <= 0.70
+    assert albedo[bricks][:, 1:].max() < 0.25
+    assert abs(albedo[mortar].mean() - 0.5) < 0.05
+    text = _text(BY_ID["inputs"])
+    assert "linear red 0.35-0.70" in text and "green and blue below 0.25" in text and "about 0.5" in text
+
+
+def test_tonemap_notes_clip_example():
+    """240: with no tone map a red highlight (4, 1.2, 0.5) shows as (1, 1, 0.5): yellow."""
+    from lecture import display
+    shown = display.displayValue(np.array([4.0, 1.2, 0.5]), 1, 1.0, False, 0.0, "none", "none")
+    assert np.allclose(shown, [1.0, 1.0, 0.5])
+    assert "(4, 1.2, 0.5), shows as (1, 1, 0.5), yellow" in _text(BY_ID["tonemap"])
