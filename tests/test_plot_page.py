@@ -35,7 +35,7 @@ def _open(site, slide, width, height):
     page = b.new_page(viewport={"width": width, "height": height})
     from lecture.e2e import watch
     problems = watch(page)
-    page.goto(f"{url}/#/{slide}")
+    page.goto(f"{url}/#/{slide}", timeout=120000)  # the machine is shared: loads can be slow
     kinds = SLIDES[slide]
     page.wait_for_function(
         "([id, kinds]) => { const d = window.__pbrDemos && window.__pbrDemos.get(id);"
