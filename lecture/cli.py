@@ -154,6 +154,20 @@ def cmd_figures(args):
     print(f"wrote {len(results)} figures ({n} files) under {out} in {time.perf_counter() - t0:.1f} s")
 
 
+def cmd_static(args):
+    from .slides import SlideError
+    from .static import StaticError, build
+    try:
+        r = build(args.out, args.only, args.steps, args.jobs)
+    except (StaticError, SlideError) as e:
+        for line in str(e).splitlines():
+            print(f"pbr-lecture: error: {line}", file=sys.stderr)
+        return 2
+    print(f"wrote a static copy of the lecture to {args.out}: {r['demos']} demos, {r['states']} precomputed "
+          f"states, {r['files']} files, {r['bytes'] / 1e6:.1f} MB, in {r['seconds']:.1f} s; "
+          f"open {Path(args.out) / 'index.html'} in a browser (no server needed)")
+
+
 def cmd_serve(args):
     import os
     from .server import serve
@@ -193,6 +207,14 @@ def main(argv=None):
     p.add_argument("--slides", help="the slides folder (default: the deck's slides/)")
     p.add_argument("--jobs", type=int, default=None, help="worker processes (default: the number of cores)")
     p.set_defaults(fn=cmd_figures)
+    p = sub.add_parser("static", help="write a static copy of the lecture (no server: file:// or any static host)")
+    p.add_argument("--out", default="build/static", help="output folder (default build/static; replaced)")
+    p.add_argument("--only", action="append", metavar="SLIDE_ID", help="only this slide's demo (repeatable)")
+    p.add_argument("--steps", type=_int_in("--steps", 2, 101), default=33,
+                   help="values per slider, min to max (default 33)")
+    p.add_argument("--jobs", type=_int_in("--jobs", 1, 16), default=None,
+                   help="render processes (default: the number of cores)")
+    p.set_defaults(fn=cmd_static)
     p = sub.add_parser("serve", help="serve the lecture")
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=int, default=8000)

@@ -1,0 +1,464 @@
+"""`pbr-lecture static`: a self-contained static copy of the lecture, with no server.
+
+The copy opens from any static host or straight from the file system (file://) in any browser:
+every slide, its formulas (KaTeX), its notes, and every demo scrubbable along each of its sliders
+from frames rendered ahead of time. What is rendered, per demo:
+
+- for each of the slide's own views (the term buttons it declares): the defaults, and each slider
+  moved alone over STEPS values from its min to its max (a colour: each channel alone; a choice:
+  each option; a switch: both), the other parameters at the slide's defaults;
+- each soloed term (the extra term buttons) at the defaults; each declared preset;
+- for each of those states: the frame (512 px JPEG), the side-by-side comparison if the slide has
+  one, every 2D plot's data and the 3D lobe (at the page's default camera).
+
+The page (lecture/web/static-source.js) answers the demo's frame, plot and lobe requests from
+these: a value between two steps snaps to the nearest step, a state with several parameters off
+their defaults shows the nearest precomputed one (the one that keeps the parameter moved last),
+and the page says that the copy is precomputed and what it shows.
+
+Data format: file:// pages cannot fetch() (chromium refuses it), so each demo's data is a script,
+``data/<slide id>.js``, that assigns it to ``window.__pbrStaticData[<id>]`` (frames base64 in JSON);
+the page adds that script when the slide is first shown. The page's ES modules are bundled into
+one classic script (esbuild), since chromium does not load module scripts from file:// either.
+
+Rendering goes through the server's own worker functions (lecture.workers: job_frame, job_plot
+in render-worker processes that own one EGL context each; job_lobe in a lobe process of its
+own), in parallel, with a progress bar. The output is deterministic: the same inputs give the
+same bytes (states in a fixed order, JSON with sorted keys, files written in a fixed order).
+"""
+from __future__ import annotations
+
+import base64
+import hashlib
+import html
+import json
+import math
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+from urllib.parse import parse_qsl
+
+from . import __version__
+
+ROOT = Path(__file__).resolve().parent.parent
+WEB = Path(__file__).resolve().parent / "web"
+NODE_MODULES = Path(os.environ.get("PBR_NODE_MODULES", ROOT / "node_modules"))
+STEPS = 33
+FRAME_SIZE, COMPARE_SIZE, QUALITY = 512, 320, 85
+LOBE_OPTIONS = {"azimuth": 30.0, "elevation": 25.0, "size": (320, 320)}  # the page's default camera
+PICK_POINTS = 100            # lobe hover readout: a subset of the server's pick points
+SIG_DIGITS = 5               # plot data: significant digits kept
+SHARED_MIN = 400             # plot data: repeated sub-values longer than this are stored once
+NEEDS_FILE = {"normal_map": "image", "environment": "file"}  # options that need the user's own file
+BATCH = 24                   # states per worker task
+_STILL = re.compile(r'src="/api/still/([a-z0-9][a-z0-9-]*)\.jpg\?([^"]*)"')
+_TEXTURE = re.compile(r'src="/api/texture/([a-z]+)\.png(?:\?size=(\d+))?"')
+VENDOR = {"reveal.js": ["reset.css", "reveal.css", "reveal.js", "theme/black.css", "plugin/notes.js"],
+          "katex": ["katex.min.css", "katex.min.js", "fonts"]}
+
+
+class StaticError(RuntimeError):
+    pass
+
+
+# -- the states of a demo ---------------------------------------------------------------------------
+def slider_values(p, steps: int = STEPS) -> list:
+    """The values a slider is rendered at: ``steps`` from min to max, on the slider's own step
+    (a float), each option (a choice), both (a switch); the default always among them."""
+    if p.kind == "float":
+        st = p.step or 0.0
+        vals = []
+        for i in range(steps):
+            x = p.min + (p.max - p.min) * i / max(1, steps - 1)
+            if st:
+                x = p.min + round((x - p.min) / st) * st
+            x = float(f"{min(p.max, max(p.min, x)):.6g}")
+            vals.append(x)
+        vals.append(float(p.default))
+        return sorted(set(vals))
+    if p.kind == "bool":
+        return [False, True]
+    if p.kind == "choice":
+        return [o for o in p.options if NEEDS_FILE.get(p.name) != o]
+    raise ValueError(p.kind)
+
+
+def _jsonable(v):
+    return list(v) if isinstance(v, tuple) else v
+
+
+def demo_states(demo, steps: int = STEPS) -> list[dict]:
+    """Every state rendered for ``demo``: {"set": {name: value} (what differs from the defaults,
+    view included), "P": the full validated parameters}, in a fixed order, without repeats."""
+    D = demo.defaults()
+    primary = demo.views[:demo.primary_views or len(demo.views)]
+    solo = demo.views[len(primary):]
+    wanted: list[dict] = []
+    for v in primary:
+        wanted.append({"view": v})
+        for name, p in demo.params.items():
+            if p.kind == "color":
+                base = list(D[name])
+                for c in range(3):
+                    for x in slider_values(replace(p, kind="float", default=base[c]), steps):
+                        col = list(base)
+                        col[c] = x
+                        wanted.append({"view": v, name: col})
+            else:
+                for x in slider_values(p, steps):
+                    wanted.append({"view": v, name: x})
+        for pr in demo.presets:
+            wanted.append({"view": v, **pr["set"]})
+    for v in solo:
+        wanted.append({"view": v})
+    out, seen = [], set()
+    for w in wanted:
+        P = demo.validate(w)
+        diff = {k: _jsonable(P[k]) for k in sorted(P) if P[k] != D[k]}
+        key = json.dumps(diff, sort_keys=True)
+        if key not in seen:
+            seen.add(key)
+            out.append({"set": diff, "P": P})
+    return out
+
+
+def steps_of(demo, steps: int = STEPS) -> dict:
+    """For the page: each slider's rendered values (a colour: each channel's)."""
+    out = {}
+    D = demo.defaults()
+    for name, p in demo.params.items():
+        if p.kind == "color":
+            out[name] = [slider_values(replace(p, kind="float", default=D[name][c]), steps) for c in range(3)]
+        else:
+            out[name] = slider_values(p, steps)
+    return out
+
+
+# -- worker tasks (in lecture.workers' processes) -----------------------------------------------------
+def _frame(P, size):
+    from . import workers
+    meta, data = workers.job_frame(P, size, "jpeg", QUALITY)
+    meta.pop("render_ms", None)  # a timing: not part of a deterministic copy
+    return meta, data
+
+
+def job_states(tasks: list) -> list:
+    """In a render worker: [(index, P, compare P or None, [plot kinds])] -> frames and plot data."""
+    from . import workers
+    out = []
+    for i, P, C, kinds in tasks:
+        meta, data = _frame(P, FRAME_SIZE)
+        r = {"i": i, "h": meta, "b": data}
+        if C is not None:
+            cm, cd = _frame(C, COMPARE_SIZE)
+            r["ch"], r["cb"] = cm, cd
+        r["plots"] = {k: workers.job_plot(k, P, {}) for k in kinds}
+        out.append(r)
+    return out
+
+
+def job_lobes(tasks: list) -> list:
+    """In the lobe worker: [(index, P)] -> JPEG lobe and a subset of its pick points."""
+    import io
+    import numpy as np
+    import simplejpeg
+    from PIL import Image
+    from . import workers
+    out = []
+    for i, P in tasks:
+        png, pick = workers.job_lobe(P, dict(LOBE_OPTIONS))
+        img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))
+        data = simplejpeg.encode_jpeg(img, quality=QUALITY, colorspace="RGB", colorsubsampling="420")
+        if len(pick) > PICK_POINTS:
+            pick = [pick[int(k * (len(pick) - 1) / (PICK_POINTS - 1))] for k in range(PICK_POINTS)]
+        # [x, y, depth, value, theta, phi]: pixels to 0.1, the rest to 4 significant digits
+        pick = [[round(q[0], 1), round(q[1], 1)] + [float(f"{v:.4g}") for v in q[2:]] for q in pick]
+        out.append({"i": i, "b": data, "pick": pick})
+    return out
+
+
+def job_still(view: str, P: dict, size: int) -> bytes:
+    return _frame(P, size)[1]
+
+
+# -- plot data: fewer digits, repeated parts once ----------------------------------------------------
+def rounded(o):
+    if isinstance(o, float):
+        if not math.isfinite(o):
+            return None
+        return float(f"{o:.{SIG_DIGITS}g}")
+    if isinstance(o, dict):
+        return {k: rounded(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [rounded(v) for v in o]
+    return o
+
+
+def share(values: list) -> tuple[list, list]:
+    """Sub-values (lists, objects) that occur more than once across ``values`` and are longer than
+    SHARED_MIN characters of JSON are stored once in a table and referenced as {"$ref": n}."""
+    counts: dict[str, int] = {}
+
+    def count(o):
+        if isinstance(o, (dict, list)):
+            s = json.dumps(o, sort_keys=True)
+            if len(s) >= SHARED_MIN:
+                counts[s] = counts.get(s, 0) + 1
+            for v in (o.values() if isinstance(o, dict) else o):
+                count(v)
+    for v in values:
+        count(v)
+    table: list = []
+    index: dict[str, int] = {}
+
+    def sub(o):
+        if isinstance(o, (dict, list)):
+            s = json.dumps(o, sort_keys=True)
+            if counts.get(s, 0) > 1:
+                if s not in index:
+                    index[s] = len(table)
+                    table.append(None)
+                    table[index[s]] = _inner(o)
+                return {"$ref": index[s]}
+            return _inner(o)
+        return o
+
+    def _inner(o):
+        if isinstance(o, dict):
+            return {k: sub(v) for k, v in o.items()}
+        return [sub(v) for v in o]
+    return [sub(v) for v in values], table
+
+
+# -- progress ------------------------------------------------------------------------------------------
+class Progress:
+    """A text progress bar on stderr: in place on a terminal, a line per tenth otherwise."""
+
+    def __init__(self, total: int, label: str = "static", stream=None, width: int = 30):
+        self.total, self.done, self.width, self.label = total, 0, width, label
+        self.stream = stream or sys.stderr
+        self.tty = getattr(self.stream, "isatty", lambda: False)()
+        self.t0, self.last = time.perf_counter(), -1
+
+    def step(self, n: int, what: str = ""):
+        self.done += n
+        frac = self.done / max(1, self.total)
+        tenth = int(frac * 10)
+        if not self.tty and tenth == self.last and self.done < self.total:
+            return
+        self.last = tenth
+        k = int(self.width * frac)
+        line = (f"{self.label} [{'#' * k}{'.' * (self.width - k)}] {self.done}/{self.total} "
+                f"{time.perf_counter() - self.t0:.0f} s {what}")
+        self.stream.write(("\r\033[K" + line + ("\n" if self.done >= self.total else "")) if self.tty else line + "\n")
+        self.stream.flush()
+
+
+# -- the page ------------------------------------------------------------------------------------------
+def _bundle(out_js: Path) -> None:
+    """The page's ES modules as one classic script (file:// pages cannot load module scripts)."""
+    esbuild = NODE_MODULES / ".bin" / "esbuild"
+    if not esbuild.exists():
+        raise StaticError(f"{esbuild} is missing: run `make setup` (npm ci installs esbuild)")
+    r = subprocess.run([str(esbuild), str(WEB / "deck.js"), "--bundle", "--format=iife", "--target=es2020",
+                        "--log-level=warning", f"--outfile={out_js}"], capture_output=True, text=True)
+    if r.returncode:
+        raise StaticError(f"esbuild could not bundle lecture/web/deck.js:\n{r.stderr}")
+
+
+def _is_module_page(page: str) -> bool:
+    return bool(re.search(r'<script[^>]*type="module"[^>]*src="/static/deck\.js"', page))
+
+
+def static_page(page: str, stills: dict[str, str], demo_ids: list[str], bundled: bool) -> str:
+    """The server's page made static: no boot socket, paths relative, the title's stills as
+    files, the modules bundled, and the flag that makes deck.js use the precomputed source."""
+    page = re.sub(r"<script>window\.__pbrDemoIds = .*?</script>",
+                  lambda m: "<script>window.__pbrDemoIds = " + json.dumps(demo_ids) + ";\n"
+                  "window.__pbrStatic = " + json.dumps({"version": __version__, "steps": STEPS,
+                                                        "data": "data/"}) + ";</script>",
+                  page, count=1, flags=re.S)
+    page = _STILL.sub(lambda m: f'src="{stills[m.group(0)]}"', page)
+    page = _TEXTURE.sub(lambda m: f'src="textures/{m.group(1)}-{m.group(2) or 256}.png"', page)
+    if bundled:
+        page = re.sub(r'<script[^>]*type="module"[^>]*src="/static/deck\.js"[^>]*></script>',
+                      '<script src="static/deck.bundle.js"></script>', page)
+    page = page.replace('"/vendor/', '"vendor/').replace('"/static/', '"static/')
+    if "/api/" in page or "ws://" in page:
+        raise StaticError("the static page still names a server path (/api/ or ws://)")
+    return page
+
+
+def _copy_vendor(out: Path):
+    for pkg, items in VENDOR.items():
+        src = NODE_MODULES / pkg / "dist"
+        if not src.is_dir():
+            raise StaticError(f"{src} is missing: run `make setup` (npm ci)")
+        for it in items:
+            s, d = src / it, out / "vendor" / pkg / it
+            d.parent.mkdir(parents=True, exist_ok=True)
+            if s.is_dir():
+                shutil.copytree(s, d, dirs_exist_ok=True)
+            else:
+                shutil.copyfile(s, d)
+
+
+def _copy_web(out: Path, bundled: bool):
+    d = out / "static"
+    d.mkdir(parents=True, exist_ok=True)
+    for f in sorted(WEB.iterdir()):
+        if f.is_file() and f.suffix in (".js", ".css") and not (bundled and f.suffix == ".js"):
+            shutil.copyfile(f, d / f.name)
+    if bundled:
+        _bundle(d / "deck.bundle.js")
+
+
+# -- the build -----------------------------------------------------------------------------------------
+def _b64(data: bytes) -> str:
+    return base64.b64encode(data).decode("ascii")
+
+
+def _data_js(sid: str, obj: dict) -> bytes:
+    body = json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False)
+    return (f"// {sid}: precomputed frames and plots for the static copy (pbr-lecture static)\n"
+            f"(window.__pbrStaticData = window.__pbrStaticData || {{}})[{json.dumps(sid)}] = {body};\n").encode()
+
+
+def build(out: Path | str, only: list[str] | None = None, steps: int = STEPS, jobs: int | None = None,
+          slides_dir=None, progress: bool = True) -> dict:
+    """Write the static copy to ``out``; returns {"files", "bytes", "states", "seconds"}."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from . import workers
+    from .server import render_page
+    from .slides import SLIDES_DIR, load_deck
+    t0 = time.perf_counter()
+    out = Path(out)
+    deck = load_deck(slides_dir or SLIDES_DIR)
+    ids = [s.id for s in deck]
+    for sid in only or ():
+        if sid not in ids:
+            raise StaticError(f"--only {sid}: unknown slide id: known are {', '.join(ids)}")
+    demos = [s for s in deck if s.demo is not None and (not only or s.id in only)]
+    page = render_page()
+    bundled = _is_module_page(page)
+
+    # what to render
+    plan = {}
+    for s in demos:
+        d = s.demo
+        states = demo_states(d, steps)
+        kinds = [k for k in d.plots if k != "lobe"]
+        rows = []
+        for i, st in enumerate(states):
+            C = d.validate({**st["set"], **d.compare["set"]}) if d.compare else None
+            rows.append((i, st["P"], C, kinds))
+        plan[s.id] = {"states": states, "rows": rows, "lobe": "lobe" in d.plots}
+    stills = {}
+    for m in _STILL.finditer(page):
+        if m.group(0) not in stills:
+            stills[m.group(0)] = (m.group(1), dict(parse_qsl(html.unescape(m.group(2)))))
+    total = sum(len(p["states"]) * (2 if p["lobe"] else 1) for p in plan.values()) + len(stills)
+    bar = Progress(total) if progress else None
+
+    jobs = jobs or max(1, min(os.cpu_count() or 1, 4))
+    ctx = mp.get_context("spawn")
+    results: dict[str, dict] = {sid: {"frames": {}, "lobes": {}} for sid in plan}
+    still_bytes: dict[str, bytes] = {}
+    rp = ProcessPoolExecutor(jobs, mp_context=ctx, initializer=workers._init_render_worker)
+    # lobes (VTK, about 0.1 s each) are the slowest part: two processes of their own
+    lp = ProcessPoolExecutor(min(2, jobs), mp_context=ctx, initializer=workers._init_lobe_worker) \
+        if any(p["lobe"] for p in plan.values()) else None
+    try:
+        futs = {}
+        for key, (view, q) in stills.items():
+            from .slides import demo_of
+            size = int(q.pop("size", 384))
+            P = demo_of(view, slides_dir or SLIDES_DIR).validate(q)
+            futs[rp.submit(job_still, view, P, size)] = ("still", key, 1)
+        for sid, p in plan.items():
+            if p["lobe"]:  # the lobe process is the slowest path: its work goes in first
+                for k in range(0, len(p["rows"]), BATCH):
+                    part = [(i, P) for i, P, _, _ in p["rows"][k:k + BATCH]]
+                    futs[lp.submit(job_lobes, part)] = ("lobe", sid, len(part))
+        for sid, p in plan.items():
+            for k in range(0, len(p["rows"]), BATCH):
+                part = p["rows"][k:k + BATCH]
+                futs[rp.submit(job_states, part)] = ("frame", sid, len(part))
+        for fut in as_completed(futs):
+            kind, sid, n = futs[fut]
+            r = fut.result()
+            if kind == "still":
+                still_bytes[sid] = r
+            else:
+                for x in r:
+                    results[sid]["frames" if kind == "frame" else "lobes"][x["i"]] = x
+            if bar:
+                bar.step(n, f"{kind} {sid if kind != 'still' else 'title'}")
+    finally:
+        rp.shutdown(wait=True, cancel_futures=True)
+        if lp:
+            lp.shutdown(wait=True, cancel_futures=True)
+
+    # write
+    if out.exists():
+        shutil.rmtree(out)
+    (out / "data").mkdir(parents=True)
+    still_files = {}
+    for n, key in enumerate(stills):
+        name = f"stills/{stills[key][0]}-{n}.jpg"
+        (out / name).parent.mkdir(parents=True, exist_ok=True)
+        (out / name).write_bytes(still_bytes[key])
+        still_files[key] = name
+    for m in sorted(set(_TEXTURE.findall(page))):
+        from .server import TEXTURES, _texture_png
+        if m[0] not in TEXTURES:
+            raise StaticError(f"the page names an unknown texture {m[0]!r}: known are {', '.join(TEXTURES)}")
+        (out / "textures").mkdir(exist_ok=True)
+        (out / "textures" / f"{m[0]}-{m[1] or 256}.png").write_bytes(_texture_png(m[0], int(m[1] or 256)))
+    n_states = 0
+    for s in demos:
+        p, r = plan[s.id], results[s.id]
+        images, image_index = [], {}
+
+        def image(data: bytes) -> int:
+            h = hashlib.sha1(data).hexdigest()
+            if h not in image_index:
+                image_index[h] = len(images)
+                images.append(_b64(data))
+            return image_index[h]
+        plot_values = []
+        states = []
+        for i, st in enumerate(p["states"]):
+            fr = r["frames"][i]
+            e = {"set": st["set"], "f": image(fr["b"]), "h": fr["h"]}
+            if "cb" in fr:
+                e["c"], e["ch"] = image(fr["cb"]), fr["ch"]
+            if fr["plots"]:
+                e["plots"] = len(plot_values)
+                plot_values.append(rounded(fr["plots"]))
+            if i in r["lobes"]:
+                lb = r["lobes"][i]
+                e["lobe"], e["pick"] = image(lb["b"]), lb["pick"]
+            states.append(e)
+        plot_values, shared = share(plot_values)
+        obj = {"id": s.id, "version": __version__, "steps": steps_of(s.demo, steps),
+               "defaults": {k: _jsonable(v) for k, v in s.demo.defaults().items()},
+               "states": states, "plots": plot_values, "shared": shared, "images": images,
+               "frame_size": FRAME_SIZE, "compare_size": COMPARE_SIZE,
+               "lobe_camera": {k: LOBE_OPTIONS[k] for k in ("azimuth", "elevation")}}
+        (out / "data" / f"{s.id}.js").write_bytes(_data_js(s.id, obj))
+        n_states += len(states)
+    demo_ids = [s.id for s in deck if s.demo is not None]
+    (out / "index.html").write_text(static_page(page, still_files, demo_ids, bundled), encoding="utf-8")
+    _copy_vendor(out)
+    _copy_web(out, bundled)
+    files = sorted(f for f in out.rglob("*") if f.is_file())
+    size = sum(f.stat().st_size for f in files)
+    return {"files": len(files), "bytes": size, "states": n_states, "demos": len(demos),
+            "seconds": time.perf_counter() - t0}
