@@ -9,9 +9,9 @@ CLASSROOM_HOST ?= 0.0.0.0
 
 # Debian packages the project needs: Mesa's EGL/GL (headless rendering) and chromium (tests).
 SYSTEM_LIBS := libegl1 libegl-mesa0 libgl1-mesa-dri libgles2 libglib2.0-0 libxrender1 libxext6 libx11-6 libgomp1
-SYSTEM_TEST := chromium fonts-dejavu-core
+SYSTEM_TEST := chromium fonts-dejavu-core poppler-utils
 
-.PHONY: setup system system-test serve classroom test bench figures lint clean
+.PHONY: setup system system-test serve classroom test bench figures static handout lint clean
 
 setup: system $(VENV)/.installed node_modules/.installed
 
@@ -56,6 +56,12 @@ bench: setup system-test
 
 figures: setup
 	$(VENV)/bin/pbr-lecture figures --out build/figures
+
+static: setup
+	$(VENV)/bin/pbr-lecture static --out build/static
+
+handout: setup system-test
+	$(VENV)/bin/pbr-lecture handout --out build/handout.pdf
 
 lint: setup
 	$(PY) -m compileall -q lecture tests

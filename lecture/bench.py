@@ -195,6 +195,15 @@ def bench_classroom(results: dict):
 SECTIONS = {"render": bench_render, "ibl": bench_ibl, "browser": bench_browser, "figures": bench_figures, "classroom": bench_classroom}
 
 
+def bench_offline(results: dict):
+    """The whole deck's handout and static copy (lecture.bench_offline), after figures_total_s."""
+    from .bench_offline import bench_offline as run
+    run(results)
+
+
+SECTIONS["offline"] = bench_offline
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m lecture.bench")
     ap.add_argument("--out", default="build/bench.json")

@@ -168,6 +168,17 @@ def cmd_static(args):
           f"open {Path(args.out) / 'index.html'} in a browser (no server needed)")
 
 
+def cmd_handout(args):
+    from .handout import HandoutError, build
+    try:
+        r = build(args.out, args.notes, args.fragments, args.url, args.only)
+    except HandoutError as e:
+        print(f"pbr-lecture: error: {e}", file=sys.stderr)
+        return 1
+    print(f"wrote {args.out}: {r['pages']} pages for {r['slides']} slides ({r['demos']} demos as stills), "
+          f"{r['bytes'] / 1e6:.1f} MB, in {r['seconds']:.1f} s")
+
+
 def cmd_serve(args):
     import os
     from .server import serve
@@ -215,6 +226,13 @@ def main(argv=None):
     p.add_argument("--jobs", type=_int_in("--jobs", 1, 16), default=None,
                    help="render processes (default: the number of cores)")
     p.set_defaults(fn=cmd_static)
+    p = sub.add_parser("handout", help="print the lecture to a PDF, one page per slide, demos as stills")
+    p.add_argument("--out", default="build/handout.pdf", help="output PDF (default build/handout.pdf)")
+    p.add_argument("--notes", action="store_true", help="the speaker notes under each slide")
+    p.add_argument("--fragments", action="store_true", help="a page for each fragment state of a slide")
+    p.add_argument("--url", help="print from this running server (default: start one, as make serve does)")
+    p.add_argument("--only", action="append", metavar="SLIDE_ID", help="only this slide (repeatable)")
+    p.set_defaults(fn=cmd_handout)
     p = sub.add_parser("serve", help="serve the lecture")
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=int, default=8000)

@@ -140,6 +140,20 @@ def steps_of(demo, steps: int = STEPS) -> dict:
 
 
 # -- worker tasks (in lecture.workers' processes) -----------------------------------------------------
+def _init_static_worker():
+    """A render worker (lecture.workers' Renderer and job functions) without the server's warm-up
+    of every program variant: a build compiles only the variants it renders."""
+    from . import plots, workers
+    from .render import Renderer
+    workers._exit_with_parent()
+    workers._renderer = Renderer()
+    if os.environ.get("PBR_ENV_FILE"):
+        workers._renderer.load_environment(os.environ["PBR_ENV_FILE"])
+    if os.environ.get("PBR_NORMAL_MAP_FILE"):
+        workers._renderer.load_normal_map(os.environ["PBR_NORMAL_MAP_FILE"])
+    plots.warm()
+
+
 def _frame(P, size):
     from . import workers
     meta, data = workers.job_frame(P, size, "jpeg", QUALITY)
@@ -265,29 +279,30 @@ def _bundle(out_js: Path) -> None:
     esbuild = NODE_MODULES / ".bin" / "esbuild"
     if not esbuild.exists():
         raise StaticError(f"{esbuild} is missing: run `make setup` (npm ci installs esbuild)")
-    r = subprocess.run([str(esbuild), str(WEB / "deck.js"), "--bundle", "--format=iife", "--target=es2020",
+    r = subprocess.run([str(esbuild), str(WEB / "static-entry.js"), "--bundle", "--format=iife", "--target=es2020",
                         "--log-level=warning", f"--outfile={out_js}"], capture_output=True, text=True)
     if r.returncode:
-        raise StaticError(f"esbuild could not bundle lecture/web/deck.js:\n{r.stderr}")
+        raise StaticError(f"esbuild could not bundle lecture/web/static-entry.js:\n{r.stderr}")
 
 
-def _is_module_page(page: str) -> bool:
-    return bool(re.search(r'<script[^>]*type="module"[^>]*src="/static/deck\.js"', page))
+_MODULE = re.compile(r'<script[^>]*type="module"[^>]*src="/static/main\.js"[^>]*></script>')
 
 
-def static_page(page: str, stills: dict[str, str], demo_ids: list[str], bundled: bool) -> str:
+def static_page(page: str, stills: dict[str, str], demo_ids: list[str], steps: int = STEPS) -> str:
     """The server's page made static: no boot socket, paths relative, the title's stills as
     files, the modules bundled, and the flag that makes deck.js use the precomputed source."""
     page = re.sub(r"<script>window\.__pbrDemoIds = .*?</script>",
                   lambda m: "<script>window.__pbrDemoIds = " + json.dumps(demo_ids) + ";\n"
-                  "window.__pbrStatic = " + json.dumps({"version": __version__, "steps": STEPS,
-                                                        "data": "data/"}) + ";</script>",
+                  "window.__pbrStatic = " + json.dumps({"version": __version__, "steps": steps,
+                                                        "data": "data/"}) + ";\n"
+                  'window.__pbrAssetBase = "";</script>',
                   page, count=1, flags=re.S)
     page = _STILL.sub(lambda m: f'src="{stills[m.group(0)]}"', page)
     page = _TEXTURE.sub(lambda m: f'src="textures/{m.group(1)}-{m.group(2) or 256}.png"', page)
-    if bundled:
-        page = re.sub(r'<script[^>]*type="module"[^>]*src="/static/deck\.js"[^>]*></script>',
-                      '<script src="static/deck.bundle.js"></script>', page)
+    if not _MODULE.search(page):
+        raise StaticError("the page's entry module (/static/main.js) is not where lecture/static.py expects it")
+    page = _MODULE.sub('<script src="static/deck.bundle.js"></script>', page)
+    page = re.sub(r'<link rel="modulepreload"[^>]*>\n?', "", page)  # no module loads from file://
     page = page.replace('"/vendor/', '"vendor/').replace('"/static/', '"static/')
     if "/api/" in page or "ws://" in page:
         raise StaticError("the static page still names a server path (/api/ or ws://)")
@@ -308,14 +323,14 @@ def _copy_vendor(out: Path):
                 shutil.copyfile(s, d)
 
 
-def _copy_web(out: Path, bundled: bool):
+def _copy_web(out: Path):
+    """The stylesheets and classic scripts as they are; the ES modules as one bundle."""
     d = out / "static"
     d.mkdir(parents=True, exist_ok=True)
     for f in sorted(WEB.iterdir()):
-        if f.is_file() and f.suffix in (".js", ".css") and not (bundled and f.suffix == ".js"):
+        if f.is_file() and (f.suffix == ".css" or f.name == "plot.js"):
             shutil.copyfile(f, d / f.name)
-    if bundled:
-        _bundle(d / "deck.bundle.js")
+    _bundle(d / "deck.bundle.js")
 
 
 # -- the build -----------------------------------------------------------------------------------------
@@ -346,7 +361,6 @@ def build(out: Path | str, only: list[str] | None = None, steps: int = STEPS, jo
             raise StaticError(f"--only {sid}: unknown slide id: known are {', '.join(ids)}")
     demos = [s for s in deck if s.demo is not None and (not only or s.id in only)]
     page = render_page()
-    bundled = _is_module_page(page)
 
     # what to render
     plan = {}
@@ -370,7 +384,7 @@ def build(out: Path | str, only: list[str] | None = None, steps: int = STEPS, jo
     ctx = mp.get_context("spawn")
     results: dict[str, dict] = {sid: {"frames": {}, "lobes": {}} for sid in plan}
     still_bytes: dict[str, bytes] = {}
-    rp = ProcessPoolExecutor(jobs, mp_context=ctx, initializer=workers._init_render_worker)
+    rp = ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_init_static_worker)
     # lobes (VTK, about 0.1 s each) are the slowest part: two processes of their own
     lp = ProcessPoolExecutor(min(2, jobs), mp_context=ctx, initializer=workers._init_lobe_worker) \
         if any(p["lobe"] for p in plan.values()) else None
@@ -455,9 +469,9 @@ def build(out: Path | str, only: list[str] | None = None, steps: int = STEPS, jo
         (out / "data" / f"{s.id}.js").write_bytes(_data_js(s.id, obj))
         n_states += len(states)
     demo_ids = [s.id for s in deck if s.demo is not None]
-    (out / "index.html").write_text(static_page(page, still_files, demo_ids, bundled), encoding="utf-8")
+    (out / "index.html").write_text(static_page(page, still_files, demo_ids, steps), encoding="utf-8")
     _copy_vendor(out)
-    _copy_web(out, bundled)
+    _copy_web(out)
     files = sorted(f for f in out.rglob("*") if f.is_file())
     size = sum(f.stat().st_size for f in files)
     return {"files": len(files), "bytes": size, "states": n_states, "demos": len(demos),

@@ -10,6 +10,7 @@ import { SocketTransport } from "./transport.js";
 import { UrlState } from "./url.js";
 import { Maths } from "./maths.js";
 import { Demo } from "./demo.js";
+import { PRINT, PrintDemo, printConfig, printLaidOut } from "./print.js";
 
 const url = new UrlState();
 const RECEIVER = url.receiver, INITIAL = url.initial;
@@ -55,7 +56,7 @@ transport.addEventListener("error", (e) => {
 
 const buildDemo = (section) => {
   if (demos.has(section.id)) return;
-  try { demos.set(section.id, new Demo(section, deck)); } catch (e) { console.error("demo", section.id, e); }
+  try { demos.set(section.id, new (PRINT ? PrintDemo : Demo)(section, deck)); } catch (e) { console.error("demo", section.id, e); }
 };
 const sectionsWithDemos = [...document.querySelectorAll("section[data-demo]")];
 for (const section of sectionsWithDemos) if (section.id === INITIAL) buildDemo(section);
@@ -63,7 +64,7 @@ const buildAll = () => { for (const section of sectionsWithDemos) buildDemo(sect
 // the speaker-notes plugin (S key) is loaded once the first slide is up
 const loadNotes = () => {
   const s = document.createElement("script");
-  s.src = "/vendor/reveal.js/plugin/notes.js";
+  s.src = `${window.__pbrAssetBase ?? "/"}vendor/reveal.js/plugin/notes.js`;  // "" in the static copy
   s.onload = () => Reveal.registerPlugin(RevealNotes);
   document.head.append(s);
 };
@@ -72,10 +73,11 @@ if (!RECEIVER) transport.bind();   // at once: the socket opens while reveal.js 
 const initialDemo = demos.get(INITIAL);
 if (initialDemo) initialDemo.shownAt = 0;  // timed from navigation
 
+if (PRINT) { buildAll(); Reveal.on("pdf-ready", printLaidOut); }  // stills, before reveal.js copies pages
 Reveal.initialize({
   hash: true, history: false, slideNumber: "c/t", width: 1920, height: 1080, margin: 0.03,
   minScale: 0.2, maxScale: 2.0, center: false, transition: "fade", transitionSpeed: "fast",
-  plugins: [],
+  plugins: [], ...printConfig(),
 }).then(() => {
   stats.timeline.reveal = performance.now();
   deck.revealReady = true;

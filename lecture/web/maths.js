@@ -17,7 +17,7 @@ export class Maths {
   load() {
     if (window.katex) return this._resolve();
     const s = document.createElement("script");
-    s.src = "/vendor/katex/katex.min.js";
+    s.src = `${window.__pbrAssetBase ?? "/"}vendor/katex/katex.min.js`;  // "" in the static copy
     s.onload = this._resolve;
     s.onerror = () => console.error("KaTeX could not be loaded");
     document.head.append(s);

@@ -1,0 +1,154 @@
+// print.js: owns the print view (reveal.js's ?print-pdf, lecture/handout.py): every live demo is
+// replaced by stills of the slide's default state at print resolution, rendered by whatever
+// Transport the deck has (the server, or the static copy's precomputed frames): the render, the
+// side-by-side comparison, each plot as an image; the parameters stated under the render; no
+// controls. window.__pbrPrint = {pending, errors, ready} tells a printer when every image is in.
+//
+// URL: ?print-pdf (one page per slide), &fragments (a page per fragment state), &notes (the
+// speaker notes under each slide), &only=id,id (those slides only: tests, a partial handout).
+import { h } from "./dom.js";
+
+const query = new URLSearchParams(location.search);
+export const PRINT = query.has("print-pdf");
+const PRINT_SIZE = 1024, COMPARE_SIZE = 512, PLOT_W = 420, PLOT_H = 300, LOBE_SIZE = 600;  // plots: as on screen
+const NOTES_HEIGHT = 420;
+const TERM_LABEL = { full: "L\u2092 (full render)", D: "D", G1_l: "G1(l)", G1_v: "G1(v)", G: "G", F: "F",
+  specular: "specular DFG/(4 n\u00b7v n\u00b7l)", diffuse: "diffuse", normal: "normal", tangent_normal: "tangent-space normal" };
+
+const CSS = `
+html.print-pdf .reveal .slides section.has-demo { display: grid !important; grid-template-columns: 640px 1fr; gap: 28px; height: 1080px; }
+html.print-pdf .print-demo { display: flex; flex-direction: column; gap: 14px; font-size: 17px; color: #ddd; }
+html.print-pdf .print-demo figure { margin: 0; }
+html.print-pdf .print-main { display: flex; gap: 18px; align-items: flex-start; }
+html.print-pdf img.print-still { width: 560px; height: 560px; max-height: none; border-radius: 6px; background: #1c1c1f; margin: 0; }
+html.print-pdf .print-params { font-size: 24px; line-height: 1.45; color: #ccc; max-width: 600px; }
+html.print-pdf .print-sides { display: flex; gap: 12px; flex-wrap: wrap; }
+html.print-pdf .print-side img { height: 300px; max-height: none; width: auto; margin: 0; border-radius: 4px; background: #16171a; }
+html.print-pdf .print-side figcaption { font-size: 14px; color: #aaa; max-width: 420px; }
+html.print-pdf .static-note { display: none; }
+html.print-pdf .reveal .speaker-notes-pdf { font-size: 20px; line-height: 1.35; color: #ddd; background: #202226;
+  border-top: 2px solid #555; padding: 10px 18px; max-height: ${NOTES_HEIGHT - 40}px; overflow: hidden; }`;
+if (PRINT && query.get("only")) {
+  const keep = new Set(query.get("only").split(","));
+  for (const s of document.querySelectorAll(".reveal .slides > section")) if (!keep.has(s.id)) s.remove();
+}
+if (PRINT) {
+  const style = document.createElement("style");
+  style.textContent = CSS;
+  document.head.append(style);
+}
+
+const status = (window.__pbrPrint = { pending: 0, errors: [], ready: false, demos: 0 });
+
+// reveal.js options of the print view: one page per slide, fragments and notes on request
+export function printConfig() {
+  if (!PRINT) return {};
+  const notes = query.has("notes");
+  return { pdfSeparateFragments: query.has("fragments"), pdfMaxPagesPerSlide: 1,
+    showNotes: notes, height: 1080 + (notes ? NOTES_HEIGHT : 0) };
+}
+
+const show = (v) => (Array.isArray(v) ? v.map((x) => +Number(x).toFixed(3)).join(", ") : typeof v === "number" ? String(+v.toFixed(4)) : String(v));
+
+export class PrintDemo {
+  constructor(section, deck) {
+    this.section = section; this.deck = deck; this.transport = deck.transport;
+    this.id = section.id;
+    this.decl = JSON.parse(section.dataset.demo);
+    this.defaults = this.decl.defaults;
+    this.seq = 0; this.waiting = new Map(); this.sent = false;
+    this.build(section.querySelector(".demo-host"));
+    status.demos++;
+    if (this.transport.open) this.requestAll();
+  }
+  build(host) {
+    const params = this.decl.params.map((p) => `${p.label || p.name} ${show(this.defaults[p.name])}${p.unit ? " " + p.unit : ""}`);
+    const fixed = Object.entries(this.decl.fixed || {}).map(([k, v]) => `${k} ${show(v)}`);
+    const view = this.defaults.view;
+    this.images = { main: this.img("main", "print-still") };
+    const caption = h("figcaption", { class: "print-params" },
+      h("b", {}, `${TERM_LABEL[view] || view}. `), params.join(" \u00b7 ") + (fixed.length ? `; fixed: ${fixed.join(", ")}` : ""));
+    const figs = [h("figure", { class: "print-main" }, this.images.main, caption)];
+    const side = [];
+    if (this.decl.compare) {
+      this.images.compare = this.img("compare", "print-compare");
+      side.push(h("figure", { class: "print-side" }, this.images.compare, h("figcaption", {}, this.decl.compare.label)));
+    }
+    for (const kind of this.decl.plots || []) {
+      this.images[kind] = this.img(kind, `print-plot print-plot-${kind}`);
+      side.push(h("figure", { class: "print-side" }, this.images[kind], h("figcaption", {}, PBRPlot.title(kind).replace(" (drag to rotate)", ""))));
+    }
+    if (side.length) figs.push(h("div", { class: "print-sides" }, ...side));
+    host.replaceChildren(h("div", { class: "print-demo" }, ...figs));
+  }
+  img(slot, cls) { return h("img", { class: cls, "data-print": `${this.id}:${slot}`, alt: `${this.id} ${slot}` }); }
+
+  // every request of the default state; replies fill the images (in every copy reveal.js made)
+  requestAll() {
+    if (this.sent) return;
+    this.sent = true;
+    const ask = (slot, msg) => {
+      msg.seq = ++this.seq; msg.view = this.id;
+      this.waiting.set(msg.seq, slot); status.pending++;
+      if (!this.transport.send(msg)) { this.waiting.delete(msg.seq); status.pending--; this.sent = false; }
+    };
+    ask("main", { type: "frame", slot: "main", size: PRINT_SIZE, params: {} });
+    if (this.decl.compare) ask("compare", { type: "frame", slot: "compare", size: COMPARE_SIZE, params: { ...this.decl.compare.set } });
+    for (const kind of this.decl.plots || []) {
+      if (kind === "lobe") ask("lobe", { type: "lobe", params: {}, options: { azimuth: 30, elevation: 25, size: LOBE_SIZE } });
+      else ask(kind, { type: "plot", plot: kind, params: {}, options: {} });
+    }
+  }
+  async onReply(header, payload) {
+    const slot = this.waiting.get(header.seq);
+    if (slot === undefined) return;
+    this.waiting.delete(header.seq);
+    try {
+      let src;
+      if (header.type === "plot") {
+        // drawn by plot.js on a canvas in the page, then kept as an image (a canvas does not
+        // survive reveal.js's copy of a page per fragment)
+        const c = h("canvas", { class: "plot print-plot-canvas", width: PLOT_W, height: PLOT_H });
+        this.images[slot].after(c);
+        PBRPlot.draw(c, header.data, []);
+        src = c.toDataURL("image/png");
+        c.remove();
+      } else {
+        src = URL.createObjectURL(new Blob([payload], { type: header.type === "lobe" ? "image/png" : "image/jpeg" }));
+      }
+      const imgs = [...document.querySelectorAll(`img[data-print="${this.id}:${slot}"]`)];
+      await Promise.all(imgs.map((im) => { im.src = src; return im.decode().catch(() => {}); }));
+      for (const im of imgs) im.dataset.loaded = "1";
+    } catch (e) {
+      status.errors.push(`${this.id} ${slot}: ${e.message}`);
+    }
+    this.done();
+  }
+  onError(header) {
+    const slot = this.waiting.get(header.seq);
+    if (slot === undefined) return;
+    this.waiting.delete(header.seq);
+    status.errors.push(`${this.id} ${slot}: ${header.message}`);
+    for (const im of document.querySelectorAll(`img[data-print="${this.id}:${slot}"]`)) im.alt = header.message;
+    this.done();
+  }
+  done() {
+    status.pending--;
+    if (status.pending === 0 && this.deck.revealReady) checkReady();
+  }
+  // what deck.js calls on a live demo: nothing to do for a still
+  onReconnect() { this.requestAll(); }
+  update() {}
+  updateStill() {}
+  showError(message) { status.errors.push(`${this.id}: ${message}`); }
+}
+
+// ready: reveal.js has laid out the pages, every image is in, the formulas are typeset
+export function checkReady() {
+  if (!PRINT || status.ready) return;
+  const typeset = document.querySelectorAll(".math:not([data-done])").length === 0;
+  if (status.pending === 0 && status.laidOut && typeset) {
+    document.fonts.ready.then(() => { status.ready = true; });
+  } else setTimeout(checkReady, 100);
+}
+export function printLaidOut() { status.laidOut = true; checkReady(); }
