@@ -58,8 +58,9 @@ NEEDS_FILE = {"normal_map": "image", "environment": "file"}  # options that need
 BATCH = 24                   # states per worker task
 _STILL = re.compile(r'src="/api/still/([a-z0-9][a-z0-9-]*)\.jpg\?([^"]*)"')
 _TEXTURE = re.compile(r'src="/api/texture/([a-z]+)\.png(?:\?size=(\d+))?"')
-VENDOR = {"reveal.js": ["reset.css", "reveal.css", "reveal.js", "theme/black.css", "plugin/notes.js"],
-          "katex": ["katex.min.css", "katex.min.js", "fonts"]}
+# what the page loads later (beside what it names): KaTeX's script and fonts, the notes plugin
+VENDOR_LATER = {"reveal.js": ["plugin/notes.js"], "katex": ["katex.min.js", "fonts"]}
+_VENDOR = re.compile(r'(?:src|href)="/vendor/([a-z0-9.]+)/([^"?#]+)"', re.I)
 
 
 class StaticError(RuntimeError):
@@ -309,12 +310,18 @@ def static_page(page: str, stills: dict[str, str], demo_ids: list[str], steps: i
     return page
 
 
-def _copy_vendor(out: Path):
-    for pkg, items in VENDOR.items():
+def _copy_vendor(out: Path, page: str):
+    """The front-end libraries the page names (and loads later), from node_modules/<pkg>/dist."""
+    wanted: dict[str, set] = {}
+    for pkg, it in _VENDOR.findall(page):
+        wanted.setdefault(pkg, set()).add(it)
+    for pkg, items in VENDOR_LATER.items():
+        wanted.setdefault(pkg, set()).update(items)
+    for pkg, items in sorted(wanted.items()):
         src = NODE_MODULES / pkg / "dist"
         if not src.is_dir():
             raise StaticError(f"{src} is missing: run `make setup` (npm ci)")
-        for it in items:
+        for it in sorted(items):
             s, d = src / it, out / "vendor" / pkg / it
             d.parent.mkdir(parents=True, exist_ok=True)
             if s.is_dir():
@@ -470,7 +477,7 @@ def build(out: Path | str, only: list[str] | None = None, steps: int = STEPS, jo
         n_states += len(states)
     demo_ids = [s.id for s in deck if s.demo is not None]
     (out / "index.html").write_text(static_page(page, still_files, demo_ids, steps), encoding="utf-8")
-    _copy_vendor(out)
+    _copy_vendor(out, page)
     _copy_web(out)
     files = sorted(f for f in out.rglob("*") if f.is_file())
     size = sum(f.stat().st_size for f in files)

@@ -24,8 +24,11 @@ html.print-pdf img.print-still { width: 560px; height: 560px; max-height: none; 
 html.print-pdf .print-params { font-size: 24px; line-height: 1.45; color: #ccc; max-width: 600px; }
 html.print-pdf .print-sides { display: flex; gap: 12px; flex-wrap: wrap; }
 html.print-pdf .print-side img { height: 300px; max-height: none; width: auto; margin: 0; border-radius: 4px; background: #16171a; }
-html.print-pdf .print-side figcaption { font-size: 14px; color: #aaa; max-width: 420px; }
+html.print-pdf .print-side figcaption { font-size: 18px; color: #aaa; max-width: 420px; }
+html.print-pdf .print-scale { margin-top: 8px; color: #ddd; }
 html.print-pdf .static-note { display: none; }
+html.print-pdf .print-plot-box { position: relative; width: ${PLOT_W}px; height: ${PLOT_H}px; }
+html.print-pdf .print-plot-box canvas.plot { width: ${PLOT_W}px; height: ${PLOT_H}px; }
 html.print-pdf .reveal .speaker-notes-pdf { font-size: 20px; line-height: 1.35; color: #ddd; background: #202226;
   border-top: 2px solid #555; padding: 10px 18px; max-height: ${NOTES_HEIGHT - 40}px; overflow: hidden; }`;
 if (PRINT && query.get("only")) {
@@ -66,7 +69,7 @@ export class PrintDemo {
     const fixed = Object.entries(this.decl.fixed || {}).map(([k, v]) => `${k} ${show(v)}`);
     const view = this.defaults.view;
     this.images = { main: this.img("main", "print-still") };
-    const caption = h("figcaption", { class: "print-params" },
+    const caption = this.caption = h("figcaption", { class: "print-params" },
       h("b", {}, `${TERM_LABEL[view] || view}. `), params.join(" \u00b7 ") + (fixed.length ? `; fixed: ${fixed.join(", ")}` : ""));
     const figs = [h("figure", { class: "print-main" }, this.images.main, caption)];
     const side = [];
@@ -106,14 +109,24 @@ export class PrintDemo {
     try {
       let src;
       if (header.type === "plot") {
-        // drawn by plot.js on a canvas in the page, then kept as an image (a canvas does not
-        // survive reveal.js's copy of a page per fragment)
-        const c = h("canvas", { class: "plot print-plot-canvas", width: PLOT_W, height: PLOT_H });
-        this.images[slot].after(c);
+        // drawn by plot.js in the page (the polar plot on the canvas, a line plot by uPlot on a
+        // chart canvas over it), then kept as an image: a canvas does not survive reveal.js's copy
+        // of a page per fragment
+        const box = h("div", { class: "print-plot-box" });
+        const c = h("canvas", { class: `plot plot-${slot}`, width: PLOT_W, height: PLOT_H });
+        box.append(c);
+        this.images[slot].after(box);
         PBRPlot.draw(c, header.data, []);
-        src = c.toDataURL("image/png");
-        c.remove();
+        await new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r)));
+        const chart = box.querySelector(".pbr-uplot canvas");
+        src = (header.data.kind === "polar" || !chart ? c : chart).toDataURL("image/png");
+        box.remove();
       } else {
+        if (slot === "main" && (header.display === 2 || header.display === 3) && header.scale_max != null) {
+          // a numeric view: its scale, in words (the page's colour bar is a control-side part)
+          this.caption.append(h("div", { class: "print-scale" }, `${header.display === 3 ? "false colour (viridis)" : "grey"}: ` +
+            `0 to ${show(header.scale_max)}${header.log_scale ? ", log10 over three decades" : ""}`));
+        }
         src = URL.createObjectURL(new Blob([payload], { type: header.type === "lobe" ? "image/png" : "image/jpeg" }));
       }
       const imgs = [...document.querySelectorAll(`img[data-print="${this.id}:${slot}"]`)];

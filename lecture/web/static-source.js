@@ -189,7 +189,7 @@ const CSS = `
 .static-note { font-size: 14px; line-height: 1.3; color: #b9b9b9; margin: 0 0 6px; max-width: 1180px; }
 .static-note.approx { color: #ffd166; }
 html.pbr-static .demo button.export, html.pbr-static .demo .probe { display: none; }
-html.pbr-static .static-badge { position: fixed; top: 6px; right: 10px; z-index: 40; font: 13px sans-serif;
+html.pbr-static .static-badge { position: fixed; bottom: 6px; left: 10px; z-index: 40; font: 13px sans-serif;
   color: #ddd; background: #2a2c31cc; border: 1px solid #555; border-radius: 4px; padding: 2px 8px; }
 html.print-pdf .static-badge { display: none; }`;
 
