@@ -47,6 +47,8 @@ def presenter(client):
 
 def test_without_classroom_nothing_changes():
     with TestClient(create_app(render_workers=1, warm=False)) as c:
+        page = c.get("/").text
+        assert "classroom.js" not in page and "pbrPresenterToken" not in page and "scrollActivationWidth" not in page
         assert c.get("/api/classroom").status_code == 404
         assert c.get("/api/classroom/qr.svg").status_code == 404
         with pytest.raises(Exception):
@@ -60,6 +62,8 @@ def test_audience_address_and_qr_code_without_the_token(client, room):
     r = client.get("/api/classroom/qr.svg")
     assert r.status_code == 200 and r.headers["content-type"].startswith("image/svg+xml")
     assert b"<svg" in r.content and b"<path" in r.content
+    page = client.get("/").text
+    assert '<script type="module" src="/static/classroom.js">' in page and "pbrPresenterToken" in page
     for path in ("/", "/api/classroom", "/api/classroom/qr.svg", "/api/deck", "/static/deck.js"):
         assert TOKEN not in client.get(path).text, path
 
@@ -171,6 +175,11 @@ def test_validate_and_merge_stamp_each_demo_with_its_version():
     s = merge_update(s, validate_update({"slide": {"id": ids[0]}}, demos, ids))
     assert s["version"] == 2 and s["demos"][DEMO]["v"] == 1 and s["slide"]["f"] == -1
     assert classroom.delta(s, 1)["demos"] == {} and DEMO in classroom.delta(s, 0)["demos"]
+    s = merge_update(s, validate_update({"pins": {DEMO: {"curve_D": [{"x": [0, 1], "y": [1, 0]}]}}}, demos, ids))
+    assert s["pins"][DEMO]["v"] == 3 and s["demos"][DEMO]["v"] == 1
+    assert classroom.delta(s, 2)["pins"] == {DEMO: s["pins"][DEMO]} and classroom.delta(s, 2)["demos"] == {}
+    with pytest.raises(ClassroomError, match="pins.ggx must be an object"):
+        validate_update({"pins": {DEMO: [1]}}, demos, ids)
     with pytest.raises(ClassroomError, match="update must be an object"):
         validate_update([1], demos, ids)
 
@@ -209,3 +218,13 @@ def test_latest_wins_per_follower_no_backlog_and_no_wait_for_the_slow():
     assert slow_got[-1]["version"] == 100 and slow_got[-1]["seq"] == 99
     assert slow_got[-1]["demos"][DEMO]["params"]["roughness"] == pytest.approx(0.05 + 99 / 200)
     assert len(fast_got) >= 90 and fast_got[-1]["version"] == 100
+
+
+def test_make_room_links():
+    r = classroom.make_room("0.0.0.0", 8123)
+    assert "0.0.0.0" not in r.audience_url and r.audience_url.endswith(":8123/")
+    assert r.token not in r.audience_url and r.presenter_url == f"{r.audience_url}#presenter={r.token}"
+    assert len(r.token) >= 32 and classroom.make_room("0.0.0.0", 8123).token != r.token
+    shared = classroom.make_room("127.0.0.1", 8001, token="t" * 32, audience_url="http://lb.example/")
+    assert shared.presenter_url == "http://lb.example/#presenter=" + "t" * 32
+    assert shared.token_ok("t" * 32) and not shared.token_ok("t" * 31) and not shared.token_ok(None)
