@@ -48,7 +48,7 @@ def pdf_pages(data: bytes) -> int:
 
 def print_pdf(page, url: str, out: Path, timeout_s: float = READY_TIMEOUT_S) -> dict:
     """Open ``url`` (a print view) in a Playwright page, wait until every still is in, print it."""
-    page.goto(url)
+    page.goto(url, wait_until="domcontentloaded", timeout=timeout_s * 1e3)  # ready is the page's own signal
     try:
         page.wait_for_function("window.__pbrPrint && window.__pbrPrint.ready === true", timeout=timeout_s * 1e3)
     except Exception as e:  # noqa: BLE001 - say what was still missing

@@ -21,7 +21,7 @@ Data format: file:// pages cannot fetch() (chromium refuses it), so each demo's 
 the page adds that script when the slide is first shown. The page's ES modules are bundled into
 one classic script (esbuild), since chromium does not load module scripts from file:// either.
 
-Rendering goes through the server's own worker functions (lecture.workers: job_frame, job_plot
+Rendering goes through the server's own worker functions (lecture.jobs: job_frame, job_plot
 in render-worker processes that own one EGL context each; job_lobe in a lobe process of its
 own), in parallel, with a progress bar. The output is deterministic: the same inputs give the
 same bytes (states in a fixed order, JSON with sorted keys, files written in a fixed order).
@@ -140,31 +140,31 @@ def steps_of(demo, steps: int = STEPS) -> dict:
     return out
 
 
-# -- worker tasks (in lecture.workers' processes) -----------------------------------------------------
+# -- worker tasks (in worker processes, with lecture.jobs' functions) --------------------------------------------------
 def _init_static_worker():
-    """A render worker (lecture.workers' Renderer and job functions) without the server's warm-up
+    """A render worker (lecture.jobs' Renderer and job functions) without the server's warm-up
     of every program variant: a build compiles only the variants it renders."""
-    from . import plots, workers
+    from . import jobs, plots
     from .render import Renderer
-    workers._exit_with_parent()
-    workers._renderer = Renderer()
+    jobs._exit_with_parent()
+    jobs._renderer = Renderer()
     if os.environ.get("PBR_ENV_FILE"):
-        workers._renderer.load_environment(os.environ["PBR_ENV_FILE"])
+        jobs._renderer.load_environment(os.environ["PBR_ENV_FILE"])
     if os.environ.get("PBR_NORMAL_MAP_FILE"):
-        workers._renderer.load_normal_map(os.environ["PBR_NORMAL_MAP_FILE"])
+        jobs._renderer.load_normal_map(os.environ["PBR_NORMAL_MAP_FILE"])
     plots.warm()
 
 
 def _frame(P, size):
-    from . import workers
-    meta, data = workers.job_frame(P, size, "jpeg", QUALITY)
+    from . import jobs
+    meta, data = jobs.job_frame(P, size, "jpeg", QUALITY)
     meta.pop("render_ms", None)  # a timing: not part of a deterministic copy
     return meta, data
 
 
 def job_states(tasks: list) -> list:
     """In a render worker: [(index, P, compare P or None, [plot kinds])] -> frames and plot data."""
-    from . import workers
+    from . import jobs
     out = []
     for i, P, C, kinds in tasks:
         meta, data = _frame(P, FRAME_SIZE)
@@ -172,7 +172,7 @@ def job_states(tasks: list) -> list:
         if C is not None:
             cm, cd = _frame(C, COMPARE_SIZE)
             r["ch"], r["cb"] = cm, cd
-        r["plots"] = {k: workers.job_plot(k, P, {}) for k in kinds}
+        r["plots"] = {k: json.loads(jobs.job_plot(k, P, {})) for k in kinds}  # JSON text from the job
         out.append(r)
     return out
 
@@ -183,10 +183,10 @@ def job_lobes(tasks: list) -> list:
     import numpy as np
     import simplejpeg
     from PIL import Image
-    from . import workers
+    from . import jobs
     out = []
     for i, P in tasks:
-        png, pick = workers.job_lobe(P, dict(LOBE_OPTIONS))
+        png, pick = jobs.job_lobe(P, dict(LOBE_OPTIONS))
         img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))
         data = simplejpeg.encode_jpeg(img, quality=QUALITY, colorspace="RGB", colorsubsampling="420")
         if len(pick) > PICK_POINTS:
@@ -356,7 +356,7 @@ def build(out: Path | str, only: list[str] | None = None, steps: int = STEPS, jo
     """Write the static copy to ``out``; returns {"files", "bytes", "states", "seconds"}."""
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, as_completed
-    from . import workers
+    from . import jobs as worker_jobs
     from .server import render_page
     from .slides import SLIDES_DIR, load_deck
     t0 = time.perf_counter()
@@ -393,7 +393,7 @@ def build(out: Path | str, only: list[str] | None = None, steps: int = STEPS, jo
     still_bytes: dict[str, bytes] = {}
     rp = ProcessPoolExecutor(jobs, mp_context=ctx, initializer=_init_static_worker)
     # lobes (VTK, about 0.1 s each) are the slowest part: two processes of their own
-    lp = ProcessPoolExecutor(min(2, jobs), mp_context=ctx, initializer=workers._init_lobe_worker) \
+    lp = ProcessPoolExecutor(min(2, jobs), mp_context=ctx, initializer=worker_jobs.init_lobe_worker) \
         if any(p["lobe"] for p in plan.values()) else None
     try:
         futs = {}
@@ -436,12 +436,15 @@ def build(out: Path | str, only: list[str] | None = None, steps: int = STEPS, jo
         (out / name).parent.mkdir(parents=True, exist_ok=True)
         (out / name).write_bytes(still_bytes[key])
         still_files[key] = name
-    for m in sorted(set(_TEXTURE.findall(page))):
-        from .server import TEXTURES, _texture_png
-        if m[0] not in TEXTURES:
-            raise StaticError(f"the page names an unknown texture {m[0]!r}: known are {', '.join(TEXTURES)}")
+    maps = {}
+    for name, size in sorted(set(_TEXTURE.findall(page))):
+        if name not in worker_jobs.TEXTURES:
+            raise StaticError(f"the page names an unknown texture {name!r}: known are {', '.join(worker_jobs.TEXTURES)}")
+        size = int(size or 256)
+        if size not in maps:
+            maps[size] = worker_jobs.job_textures(size)  # the server's textures job (numpy, no GL)
         (out / "textures").mkdir(exist_ok=True)
-        (out / "textures" / f"{m[0]}-{m[1] or 256}.png").write_bytes(_texture_png(m[0], int(m[1] or 256)))
+        (out / "textures" / f"{name}-{size}.png").write_bytes(maps[size][name])
     n_states = 0
     for s in demos:
         p, r = plan[s.id], results[s.id]

@@ -43,6 +43,20 @@ if (PRINT) {
 
 const status = (window.__pbrPrint = { pending: 0, errors: [], ready: false, demos: 0 });
 
+// the server queues a few requests per connection (and drops the rest): the stills of the whole
+// deck go out a few at a time, the next as each reply comes in
+const MAX_IN_FLIGHT = 4;
+const queue = [];
+let inFlight = 0;
+function pump() {
+  while (inFlight < MAX_IN_FLIGHT && queue.length) {
+    const { demo, msg } = queue[0];
+    if (!demo.transport.send(msg)) return;  // not open yet: the "open" event pumps again
+    queue.shift();
+    inFlight++;
+  }
+}
+
 // reveal.js options of the print view: one page per slide, fragments and notes on request
 export function printConfig() {
   if (!PRINT) return {};
@@ -59,7 +73,7 @@ export class PrintDemo {
     this.id = section.id;
     this.decl = JSON.parse(section.dataset.demo);
     this.defaults = this.decl.defaults;
-    this.seq = 0; this.waiting = new Map(); this.sent = false;
+    this.seq = 0; this.waiting = new Map(); this.sent = false; this.sentMsgs = {};
     this.build(section.querySelector(".demo-host"));
     status.demos++;
     if (this.transport.open) this.requestAll();
@@ -88,12 +102,13 @@ export class PrintDemo {
 
   // every request of the default state; replies fill the images (in every copy reveal.js made)
   requestAll() {
-    if (this.sent) return;
+    if (this.sent) return pump();
     this.sent = true;
     const ask = (slot, msg) => {
       msg.seq = ++this.seq; msg.view = this.id;
       this.waiting.set(msg.seq, slot); status.pending++;
-      if (!this.transport.send(msg)) { this.waiting.delete(msg.seq); status.pending--; this.sent = false; }
+      this.sentMsgs[msg.seq] = msg;
+      queue.push({ demo: this, msg });
     };
     ask("main", { type: "frame", slot: "main", size: PRINT_SIZE, params: {} });
     if (this.decl.compare) ask("compare", { type: "frame", slot: "compare", size: COMPARE_SIZE, params: { ...this.decl.compare.set } });
@@ -101,11 +116,13 @@ export class PrintDemo {
       if (kind === "lobe") ask("lobe", { type: "lobe", params: {}, options: { azimuth: 30, elevation: 25, size: LOBE_SIZE } });
       else ask(kind, { type: "plot", plot: kind, params: {}, options: {} });
     }
+    pump();
   }
   async onReply(header, payload) {
     const slot = this.waiting.get(header.seq);
     if (slot === undefined) return;
     this.waiting.delete(header.seq);
+    inFlight--; pump();
     try {
       let src;
       if (header.type === "plot") {
@@ -140,7 +157,13 @@ export class PrintDemo {
   onError(header) {
     const slot = this.waiting.get(header.seq);
     if (slot === undefined) return;
+    inFlight--;
+    if (/too many requests/i.test(header.message)) {  // dropped, not refused: ask again
+      queue.push({ demo: this, msg: this.sentMsgs[header.seq] });
+      return pump();
+    }
     this.waiting.delete(header.seq);
+    pump();
     status.errors.push(`${this.id} ${slot}: ${header.message}`);
     for (const im of document.querySelectorAll(`img[data-print="${this.id}:${slot}"]`)) im.alt = header.message;
     this.done();
@@ -160,7 +183,8 @@ export class PrintDemo {
 export function checkReady() {
   if (!PRINT || status.ready) return;
   const typeset = document.querySelectorAll(".math:not([data-done])").length === 0;
-  if (status.pending === 0 && status.laidOut && typeset) {
+  const images = [...document.images].every((im) => im.complete);  // the slides' own pictures too
+  if (status.pending === 0 && status.laidOut && typeset && images) {
     document.fonts.ready.then(() => { status.ready = true; });
   } else setTimeout(checkReady, 100);
 }
