@@ -158,6 +158,7 @@ def viewValue(t: Terms, Lo, n, view: str, nt=None):
         "diffuse": lambda: t.diffuse, "normal": lambda: n * 0.5 + 0.5,
         "tangent_normal": lambda: np.asarray(nt) * 0.5 + 0.5,
         "n_dot_l": lambda: s(np.maximum(t.NoL, 0.0)),
+        "kd": lambda: np.broadcast_to(t.kd, np.shape(t.F)),
     }[view]()
 
 
