@@ -154,13 +154,38 @@ def cmd_figures(args):
     print(f"wrote {len(results)} figures ({n} files) under {out} in {time.perf_counter() - t0:.1f} s")
 
 
+def cmd_static(args):
+    from .slides import SlideError
+    from .static import StaticError, build
+    try:
+        r = build(args.out, args.only, args.steps, args.jobs)
+    except (StaticError, SlideError) as e:
+        for line in str(e).splitlines():
+            print(f"pbr-lecture: error: {line}", file=sys.stderr)
+        return 2
+    print(f"wrote a static copy of the lecture to {args.out}: {r['demos']} demos, {r['states']} precomputed "
+          f"states, {r['files']} files, {r['bytes'] / 1e6:.1f} MB, in {r['seconds']:.1f} s; "
+          f"open {Path(args.out) / 'index.html'} in a browser (no server needed)")
+
+
+def cmd_handout(args):
+    from .handout import HandoutError, build
+    try:
+        r = build(args.out, args.notes, args.fragments, args.url, args.only)
+    except HandoutError as e:
+        print(f"pbr-lecture: error: {e}", file=sys.stderr)
+        return 1
+    print(f"wrote {args.out}: {r['pages']} pages for {r['slides']} slides ({r['demos']} demos as stills), "
+          f"{r['bytes'] / 1e6:.1f} MB, in {r['seconds']:.1f} s")
+
+
 def cmd_serve(args):
     import os
     from .server import serve
     # the user's files reach the render workers through the environment; checked here first
     for _, path, var, _ in _user_files(args):
         os.environ[var] = path
-    serve(args.host, args.port, classroom=args.classroom)
+    serve(args.host, args.port, classroom=args.classroom, allow_origins=args.allow_origin)
 
 
 def main(argv=None):
@@ -193,11 +218,29 @@ def main(argv=None):
     p.add_argument("--slides", help="the slides folder (default: the deck's slides/)")
     p.add_argument("--jobs", type=int, default=None, help="worker processes (default: the number of cores)")
     p.set_defaults(fn=cmd_figures)
+    p = sub.add_parser("static", help="write a static copy of the lecture (no server: file:// or any static host)")
+    p.add_argument("--out", default="build/static", help="output folder (default build/static; replaced)")
+    p.add_argument("--only", action="append", metavar="SLIDE_ID", help="only this slide's demo (repeatable)")
+    p.add_argument("--steps", type=_int_in("--steps", 2, 101), default=33,
+                   help="values per slider, min to max (default 33)")
+    p.add_argument("--jobs", type=_int_in("--jobs", 1, 16), default=None,
+                   help="render processes (default: the number of cores)")
+    p.set_defaults(fn=cmd_static)
+    p = sub.add_parser("handout", help="print the lecture to a PDF, one page per slide, demos as stills")
+    p.add_argument("--out", default="build/handout.pdf", help="output PDF (default build/handout.pdf)")
+    p.add_argument("--notes", action="store_true", help="the speaker notes under each slide")
+    p.add_argument("--fragments", action="store_true", help="a page for each fragment state of a slide")
+    p.add_argument("--url", help="print from this running server (default: start one, as make serve does)")
+    p.add_argument("--only", action="append", metavar="SLIDE_ID", help="only this slide (repeatable)")
+    p.set_defaults(fn=cmd_handout)
     p = sub.add_parser("serve", help="serve the lecture")
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=int, default=8000)
     p.add_argument("--env", metavar="FILE.hdr", help="an HDR environment of your own for environment=file")
     p.add_argument("--normal-map", metavar="IMAGE", help="a normal map image of your own for normal_map=image")
+    p.add_argument("--allow-origin", action="append", metavar="ORIGIN",
+                   help="also accept WebSocket handshakes from this page origin, e.g. http://lecture.example:8080 "
+                        "(repeatable; by default only the lecture's own origin)")
     p.add_argument("--classroom", action="store_true",
                    help="classroom mode: prints a presenter link (with a secret token) and an audience "
                         "link; the audience follows the presenter's slides and demos live")

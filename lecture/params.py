@@ -11,7 +11,7 @@ import math
 from dataclasses import dataclass, replace
 from typing import Any
 
-VIEWS = ("full", "D", "G1_l", "G1_v", "G", "F", "specular", "diffuse", "normal", "tangent_normal", "n_dot_l")
+VIEWS = ("full", "D", "G1_l", "G1_v", "G", "F", "specular", "diffuse", "normal", "tangent_normal", "n_dot_l", "kd")
 VIEW_HELP = {
     "full": "L_o: f_r * L_i * (n.l), summed over the lights, the deck's reflectance equation",
     "D": "Trowbridge-Reitz GGX normal distribution D(h)",
@@ -24,6 +24,7 @@ VIEW_HELP = {
     "normal": "the shading normal n as colour, n * 0.5 + 0.5 (the perturbed normal when a normal map is on)",
     "tangent_normal": "the normal map's tangent-space normal n_t (after strength) as colour, n_t * 0.5 + 0.5",
     "n_dot_l": "the cosine factor max(n.l, 0) of the reflectance equation, towards the key light",
+    "kd": "k_d, the diffuse weight diffuse_coupling gives (what the specular leaves for the diffuse; 1 - F by default)",
 }
 
 

@@ -181,6 +181,7 @@ vec3 viewValue(Terms t, vec3 Lo, vec3 n, vec3 nt) {
     if (view == 7) return t.diffuse;
     if (view == 8) return n * 0.5 + 0.5;
     if (view == 10) return vec3(max(t.NoL, 0.0));  // n_dot_l: the reflectance equation's cosine
+    if (view == 11) return t.kd;
     return nt * 0.5 + 0.5;
 }
 

@@ -36,7 +36,7 @@ def open_page(room, name, url, **ctx):
     context = room["browser"].new_context(**({"viewport": {"width": 1280, "height": 720}} | ctx))
     page = context.new_page()
     problems = watch(page)
-    page.goto(url)
+    page.goto(url, wait_until="domcontentloaded", timeout=60000)
     page.wait_for_function("window.Reveal && Reveal.isReady() && window.__pbrClassroom && window.__pbrClassroom.ws "
                            "&& window.__pbrClassroom.ws.readyState === 1", timeout=30000)
     room["pages"][name] = (page, problems)
@@ -123,6 +123,10 @@ def test_presenter_drives_followers_detach_and_snap_back(room):
     assert np.abs(after_a - before).mean() > 2, "the follower's canvas did not change"
     assert np.abs(after_a - after_b).mean() < 1.0, "two followers show different frames of one state"
     presenter.screenshot(path=str(ART / "classroom-presenter-ggx.png"))
+    presenter.set_viewport_size({"width": 1280, "height": 720})
+    presenter.wait_for_timeout(300)
+    presenter.screenshot(path=str(ART / "classroom-presenter-ggx-1280.png"))
+    presenter.set_viewport_size({"width": 1920, "height": 1080})
     page_a.screenshot(path=str(ART / "classroom-follower-ggx.png"))
 
     # follower A drags its own slider: A detaches; neither the presenter nor B changes
@@ -158,6 +162,22 @@ def test_presenter_drives_followers_detach_and_snap_back(room):
     assert np.abs(pixels(page_a) - pixels(page_b)).mean() < 1.0
     presenter.wait_for_function("(window.__pbrClassroom.counts || {}).following === 2", timeout=10000)
 
+    # a plot pin on the presenter appears on the followers' plots
+    presenter.click(f"#{DEMO} .plot-panel-curve_D button.pin")
+    for p in (page_a, page_b):
+        p.wait_for_function(f"(window.__pbrDemos.get('{DEMO}').plots.pins.curve_D || []).length === 1", timeout=10000)
+        assert p.inner_text(f"#{DEMO} .plot-panel-curve_D button.pin") == "Pin (1)"
+    assert page_a.evaluate("window.__pbrClassroom.detached") is False
+
+    # the pixel the lecturer hovers is read on the followers' pages too, and marked
+    box = presenter.locator(f"#{DEMO} canvas.frame").bounding_box()
+    presenter.mouse.move(box["x"] + box["width"] * 0.5, box["y"] + box["height"] * 0.45)
+    page_b.wait_for_function(f"document.querySelector('#{DEMO} .probe table') !== null", timeout=10000)
+    assert page_b.is_visible(f"#{DEMO} .classroom-probe")
+    assert "n\u00b7l" in page_b.inner_text(f"#{DEMO} .probe")
+    presenter.mouse.move(5, 5)
+    page_b.wait_for_function(f"document.querySelector('#{DEMO} .classroom-probe').hidden", timeout=10000)
+
     # a late joiner lands on the current slide with the current state
     late = open_page(room, "late", url.audience)
     late.wait_for_function(f"Reveal.getCurrentSlide().id === '{DEMO}'", timeout=10000)
@@ -191,6 +211,26 @@ def test_student_paced_and_back_to_the_lecturer(room):
     page_a.wait_for_function(f"Reveal.getCurrentSlide().id === '{DEMO}' && !window.__pbrClassroom.detached")
 
 
+def test_fragments_follow(room):
+    presenter, _ = room["pages"]["presenter"]
+    followers = [room["pages"][k][0] for k in ("a", "b")]
+    goto_slide(presenter, "inputs")
+    shown = "document.querySelectorAll('#inputs .fragment.visible').length"
+    for p in followers:
+        p.wait_for_function("Reveal.getCurrentSlide().id === 'inputs'", timeout=10000)
+    presenter.evaluate("Reveal.navigateFragment(-1)")  # every fragment hidden
+    assert presenter.evaluate(shown) == 0
+    for p in followers:
+        p.wait_for_function(f"{shown} === 0", timeout=10000)
+    presenter.evaluate("Reveal.nextFragment()")
+    assert presenter.evaluate(shown) == 1
+    for p in followers:
+        p.wait_for_function(f"{shown} === 1", timeout=10000)
+    goto_slide(presenter, DEMO)
+    for p in followers:
+        p.wait_for_function(f"Reveal.getCurrentSlide().id === '{DEMO}'", timeout=10000)
+
+
 def test_forged_presenter_messages_from_the_audience_are_refused(room):
     presenter, _ = room["pages"]["presenter"]
     page_b, _ = room["pages"]["b"]
@@ -211,8 +251,21 @@ def test_forged_presenter_messages_from_the_audience_are_refused(room):
     page_b.wait_for_timeout(400)
     assert param(page_b, "roughness") == r and current(page_b) == DEMO
     assert param(presenter, "roughness") == r
-    # the audience's routes never show the token
+    # a wrong token in a presenter link: refused on the page, which follows like any other
+    wrong = open_page(room, "wrong", room["url"].audience + "#presenter=not-the-token")
+    wrong.wait_for_function("window.__pbrClassroom.stats.refused.some(m => m.includes('wrong presenter token'))", timeout=10000)
+    assert "wrong presenter token" in wrong.inner_text(".classroom-bar")
+    assert wrong.evaluate("window.__pbrClassroom.role") == "follower"
+    assert wrong.evaluate("sessionStorage.getItem('pbrPresenterToken')") is None and "not-the-token" not in wrong.url
+    wrong.wait_for_function(f"Reveal.getCurrentSlide().id === '{DEMO}'", timeout=10000)
+    wrong.context.close()
+    del room["pages"]["wrong"]
+    # the server's output has the token once: the presenter link it printed at start, nothing else
     token = room["url"].presenter.split("#presenter=")[1]
+    port = room["url"].rsplit(":", 1)[1]
+    log = (ROOT / "build" / f"serve-{port}.log").read_text()
+    assert log.count(token) == 1, log[-2000:]
+    # the audience's routes never show the token
     for path in ("/", "/api/classroom", "/api/classroom/qr.svg", "/static/classroom.js"):
         with urllib.request.urlopen(room["url"] + path) as resp:
             assert token.encode() not in resp.read(), path
@@ -261,7 +314,8 @@ def test_phone_follower_portrait_and_landscape(room):
     assert "Roughness" in m["values"] or "roughness" in m["values"].lower(), m["values"]
     assert f"{r:g}"[:3] in m["values"], (r, m["values"])
     assert pixels(phone).std() > 5
-    phone.screenshot(path=str(ART / "classroom-phone-portrait.png"), full_page=True)
+    phone.screenshot(path=str(ART / "classroom-phone-portrait.png"))   # what the screen shows
+    phone.screenshot(path=str(ART / "classroom-phone-portrait-page.png"), full_page=True)
 
     # a touch drag on a slider detaches the phone as a mouse drag does
     phone.locator("#pbr-phone input[name=roughness]").scroll_into_view_if_needed()
