@@ -47,7 +47,7 @@ def wait_painted(page, demo, seq=None, timeout=15000):
 def test_keyboard_navigation_slider_and_final_state(server, chromium):
     page = chromium.new_page(viewport={"width": 1920, "height": 1080})
     problems = watch(page)
-    page.goto(server + "/")
+    page.goto(server + "/", wait_until="domcontentloaded")
     page.wait_for_function("window.Reveal && Reveal.isReady()")
     ids = [s.id for s in load_deck()]
     assert page.evaluate("Reveal.getCurrentSlide().id") == ids[0]
@@ -112,7 +112,7 @@ def test_keyboard_navigation_slider_and_final_state(server, chromium):
 def test_shared_link_reproduces_state_and_reset(server, chromium):
     page = chromium.new_page(viewport={"width": 1366, "height": 768})
     problems = watch(page)
-    page.goto(f"{server}/?{DEMO}.roughness=0.15&{DEMO}.view=specular#/{DEMO}")
+    page.goto(f"{server}/?{DEMO}.roughness=0.15&{DEMO}.view=specular#/{DEMO}", wait_until="domcontentloaded")
     wait_painted(page, DEMO)
     assert page.locator(f"#{DEMO} input[name=roughness]").input_value() == "0.15"
     assert "active" in page.get_attribute(f"#{DEMO} button[data-view=specular]", "class")
@@ -128,7 +128,7 @@ def test_every_slide_renders_without_errors(server, chromium):
     """Every slide loads, every formula renders with KaTeX (no error), every demo paints a frame."""
     page = chromium.new_page(viewport={"width": 1920, "height": 1080})
     problems = watch(page)
-    page.goto(server + "/")
+    page.goto(server + "/", wait_until="domcontentloaded")
     page.wait_for_function("window.Reveal && Reveal.isReady()")
     assert page.evaluate("document.querySelectorAll('.math-error, .katex-error').length") == 0
     page.evaluate("Reveal.configure({transition: 'none', backgroundTransition: 'none'})")
@@ -154,7 +154,7 @@ def test_every_slide_renders_without_errors(server, chromium):
 def test_speaker_view_previews_use_stills(server, chromium):
     page = chromium.new_page(viewport={"width": 1280, "height": 720})
     problems = watch(page)
-    page.goto(f"{server}/?receiver#/{DEMO}")
+    page.goto(f"{server}/?receiver#/{DEMO}", wait_until="domcontentloaded")
     page.wait_for_function(f"document.querySelector('#{DEMO} img.still') && document.querySelector('#{DEMO} img.still').complete"
                            f" && document.querySelector('#{DEMO} img.still').naturalWidth > 0", timeout=15000)
     assert page.evaluate(f"document.querySelector('#{DEMO} canvas.frame') === null")
@@ -217,7 +217,7 @@ def test_presets_set_every_slider_they_name(server, chromium):
                                                                        for p in s.demo.presets))
     page = chromium.new_page(viewport={"width": 1920, "height": 1080})
     problems = watch(page)
-    page.goto(f"{server}/#/{demo.id}")
+    page.goto(f"{server}/#/{demo.id}", wait_until="domcontentloaded")
     wait_painted(page, demo.id)
     gold = next(p for p in demo.demo.presets if p["label"].lower().startswith("gold"))
     page.click(f"#{demo.id} button.preset:text-is('{gold['label']}')")
@@ -241,7 +241,7 @@ def test_side_by_side_comparison_follows_the_sliders(server, chromium):
     sid = "image-based-lighting"
     page = chromium.new_page(viewport={"width": 1920, "height": 1080})
     problems = watch(page)
-    page.goto(f"{server}/#/{sid}")
+    page.goto(f"{server}/#/{sid}", wait_until="domcontentloaded")
     wait_painted(page, sid)
     page.wait_for_function(f"document.querySelector('#{sid} canvas.compare').dataset.painted", timeout=15000)
     main, cmp = canvas_pixels(page, f"#{sid} canvas.frame:not(.compare)"), canvas_pixels(page, f"#{sid} canvas.compare")
@@ -259,7 +259,7 @@ def test_side_by_side_comparison_follows_the_sliders(server, chromium):
 def test_hovering_the_lobe_reads_its_value(server, chromium):
     page = chromium.new_page(viewport={"width": 1920, "height": 1080})
     problems = watch(page)
-    page.goto(f"{server}/#/{DEMO}")
+    page.goto(f"{server}/#/{DEMO}", wait_until="domcontentloaded")
     page.wait_for_function(f"(() => {{ const d = window.__pbrDemos && window.__pbrDemos.get('{DEMO}');"
                            f" return d && d.plotState.lobe && d.plotState.lobe.pick && d.plotState.lobe.pick.length; }})()",
                            timeout=30000)
@@ -277,7 +277,7 @@ def test_hovering_the_lobe_reads_its_value(server, chromium):
 
 def test_a_bad_value_in_a_link_is_named_and_the_frame_still_renders(server, chromium):
     page = chromium.new_page(viewport={"width": 1920, "height": 1080})
-    page.goto(f"{server}/?{DEMO}.roughness=5&{DEMO}.light_theta=nan#/{DEMO}")
+    page.goto(f"{server}/?{DEMO}.roughness=5&{DEMO}.light_theta=nan#/{DEMO}", wait_until="domcontentloaded")
     wait_painted(page, DEMO)
     page.wait_for_timeout(300)
     assert canvas_pixels(page, f"#{DEMO} canvas.frame").std() > 3           # not a black frame
@@ -292,7 +292,7 @@ def test_demo_state_seam_change_events_only_for_the_user(server, chromium):
     slider move emits one; the frame follows both."""
     page = chromium.new_page(viewport={"width": 1280, "height": 720})
     problems = watch(page)
-    page.goto(f"{server}/#/{DEMO}")
+    page.goto(f"{server}/#/{DEMO}", wait_until="domcontentloaded")
     wait_painted(page, DEMO)
     page.evaluate(f"""window.__changes = [];
         window.__pbrDemos.get('{DEMO}').addEventListener('change', e => window.__changes.push(e.detail.name))""")
@@ -326,7 +326,7 @@ def test_visual_check_every_slide_at_projector_and_laptop_sizes(server, chromium
     Screenshots: build/e2e/visual-<size>-<slide>.png."""
     page = chromium.new_page(viewport={"width": SIZES[0][0], "height": SIZES[0][1]})
     problems = watch(page)
-    page.goto(server + "/")
+    page.goto(server + "/", wait_until="domcontentloaded")
     page.wait_for_function("window.Reveal && Reveal.isReady()")
     page.evaluate("Reveal.configure({transition: 'none', backgroundTransition: 'none'})")
     page.wait_for_function("window.__pbrStats.mathDone === true", timeout=20000)
@@ -363,7 +363,7 @@ def test_visual_check_every_slide_at_projector_and_laptop_sizes(server, chromium
 def test_study_panel_hides_with_one_key_and_the_choice_is_in_the_link(server, chromium):
     page = chromium.new_page(viewport={"width": 1280, "height": 720})
     problems = watch(page)
-    page.goto(f"{server}/#/{DEMO}")
+    page.goto(f"{server}/#/{DEMO}", wait_until="domcontentloaded")
     wait_painted(page, DEMO)
     look = f"#{DEMO} .look"
     assert page.is_visible(look)
@@ -376,7 +376,7 @@ def test_study_panel_hides_with_one_key_and_the_choice_is_in_the_link(server, ch
     page.evaluate("document.activeElement && document.activeElement.blur()")
     page.keyboard.press("w")
     assert not page.is_visible(look) and "mode=present" in page.url
-    page.goto(page.url)                                               # the link opens presenting
+    page.goto(page.url, wait_until="domcontentloaded")                                             # the link opens presenting
     wait_painted(page, DEMO)
     assert not page.is_visible(look)
     page.keyboard.press("w")

@@ -58,9 +58,12 @@ export class Demo extends EventTarget {
     this.errorBox = h("div", { class: "demo-error", role: "alert" });
     this.render = h("div", { class: "render" }, receiver ? this.still : this.canvas, this.scale.el);
     const c = this.controls;
-    const panes = (this.decl.plots || []).length + (this.decl.compare ? 1 : 0);
-    // the layout (deck.css) sizes the render and the plots from what the slide has
-    this.section.classList.toggle("with-plots", panes > 0);
+    const plots = (this.decl.plots || []).length, panes = plots + (this.decl.compare ? 1 : 0);
+    // the layout (deck.css) sizes the render and the plots from what the slide has: with plots,
+    // a row of them under the render and the controls; with only a comparison, it sits under the
+    // render and the controls keep the whole height
+    this.section.classList.toggle("with-plots", plots > 0);
+    this.section.classList.toggle("with-pane", plots === 0 && panes > 0);
     this.section.dataset.panes = panes;
     host.append(h("div", { class: "demo" },
       this.render,
