@@ -338,6 +338,8 @@ def test_visual_check_every_slide_at_projector_and_laptop_sizes(server, chromium
             page.evaluate(f"Reveal.slide(...Object.values(Reveal.getIndices(document.getElementById('{s.id}'))))")
             if s.demo is not None:
                 wait_painted(page, s.id)
+                page.wait_for_function(f"[...document.querySelectorAll('#{s.id} canvas.plot:not(.plot-lobe)')].every(c => c.dataset.seq)",
+                                       timeout=20000)  # the 2D plots drawn: their text counts
             page.evaluate("new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
             text = page.evaluate("__pbrTextReport()")
             layout = page.evaluate("__pbrLayoutReport()")
