@@ -17,9 +17,10 @@ def _a(x):
     return np.asarray(x, dtype=np.float64)
 
 
-def alphaFromRoughness(roughness, remap=True):
-    """Burley 2012: alpha = roughness^2 (remap) or the deck's literal alpha = roughness."""
-    r = np.maximum(_a(roughness), MIN_ROUGHNESS)
+def alphaFromRoughness(roughness, remap=True, clampRoughness=True):
+    """Burley 2012: alpha = roughness^2 (remap) or the deck's literal alpha = roughness.
+    clampRoughness=False (GLSL: the three-argument overload) skips the MIN_ROUGHNESS clamp."""
+    r = np.maximum(_a(roughness), MIN_ROUGHNESS) if clampRoughness else _a(roughness)
     return r * r if remap else r
 
 
@@ -39,9 +40,9 @@ def D_GGX_deck(NoH, alpha):
     return a2 / (PI * d * d)
 
 
-def k_Direct(roughness):
-    """Karis 2013: k = (roughness + 1)^2 / 8 for point lights."""
-    r = np.maximum(_a(roughness), MIN_ROUGHNESS) + 1.0
+def k_Direct(roughness, clampRoughness=True):
+    """Karis 2013: k = (roughness + 1)^2 / 8 for point lights (clampRoughness: as alphaFromRoughness)."""
+    r = (np.maximum(_a(roughness), MIN_ROUGHNESS) if clampRoughness else _a(roughness)) + 1.0
     return r * r / 8.0
 
 
@@ -96,3 +97,13 @@ def kd_Metalness(F, metalness):
 def BRDF_CookTorrance(kd, albedo, specular):
     """The deck's f_r = kd albedo / pi + specular (ks = F is inside the specular term)."""
     return _a(kd) * Fd_Lambert(albedo) + _a(specular)
+
+
+SPEC_EPSILON = 1e-4
+
+
+def Specular_CookTorranceEpsilon(D, F, G, NoV, NoL):
+    """de Vries, LearnOpenGL "PBR / Lighting": D F G / (4 max(n.v, 0) max(n.l, 0) + 0.0001)."""
+    D, G, NoV, NoL, F = _a(D), _a(G), _a(NoV), _a(NoL), _a(F)
+    denom = 4.0 * np.maximum(NoV, 0.0) * np.maximum(NoL, 0.0) + SPEC_EPSILON
+    return (D * G / denom)[..., None] * F

@@ -62,6 +62,19 @@ def _int_in(flag: str, lo: int, hi: int):
 _size = _int_in("--size", 1, 4096)
 
 
+def _float_in(flag: str, lo: float, hi: float):
+    """An argparse type: a finite number from lo to hi, the error naming the flag and the range."""
+    def parse(s: str) -> float:
+        try:
+            x = float(s)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{flag} {s!r} is not a number: allowed {lo:g} to {hi:g}")
+        if not (lo <= x <= hi):  # also NaN
+            raise argparse.ArgumentTypeError(f"{flag} {s} is out of range: allowed {lo:g} to {hi:g}")
+        return x
+    return parse
+
+
 def _at(s: str) -> tuple[int, int]:
     try:
         x, y = (int(v) for v in s.split(","))
@@ -111,6 +124,44 @@ def cmd_probe(args):
 
 def _jsonable(P):
     return {k: (list(v) if isinstance(v, tuple) else v) for k, v in P.items()}
+
+
+def cmd_compare(args):
+    """A and B of the same state, and their difference: one labelled PNG, a JSON sidecar."""
+    from . import compare
+    from .export import save_png
+    from .figures import png_bytes
+    base = {**_files(args), "view": args.term}
+    a, b = parse_sets(args.a or [], "--a"), parse_sets(args.b or [], "--b")
+    try:
+        A, B = compare.ab_params(base, a, b)
+    except ParamError as e:
+        raise ParamError(f"--{e}") from None
+    if args.size > compare.MAX_SIZE:
+        raise ValueError(f"--size {args.size} is out of range for compare: allowed 1 to {compare.MAX_SIZE}")
+    r = _renderer(args)
+    cmp = compare.compare(r, A, B, args.size, args.diff_max, args.diff_log)
+    img, layout = compare.figure(cmp, args.a_label or "", args.b_label or "", args.title or "")
+    out = Path(args.out)
+    out.write_bytes(png_bytes(img))
+    from . import __version__, gl
+    import shlex
+    side = {"command": shlex.join(["pbr-lecture", *args.argv]),
+            "version": __version__, "gl_renderer": gl.describe(r.ctx)["GL_RENDERER"],
+            "image": out.name, "image_size": [int(img.shape[1]), int(img.shape[0])], "layout": layout,
+            **compare.sidecar(cmp, args.a_label or "", args.b_label or "")}
+    sidecar = out.with_suffix(".json")
+    sidecar.write_text(json.dumps(side, indent=2) + "\n")
+    st = cmp.stats
+    print(f"wrote {out} and {sidecar}: |A - B| max {st['max']:.4g}, mean {st['mean']:.4g} {st['unit']}; "
+          f"{100 * st['share_over_one_code']:.1f}% of pixels over one 8-bit code")
+    if args.raw:
+        import numpy as np
+        np.savez_compressed(args.raw, a=cmp.a_linear, b=cmp.b_linear, coverage=cmp.coverage,
+                            difference=cmp.difference.astype("f4"), a_display=cmp.a_display,
+                            b_display=cmp.b_display)
+        print(f"wrote {args.raw} (a, b: float32 H x W x 3 linear values; coverage; difference in "
+              f"{st['unit']}; a_display, b_display: uint8)")
 
 
 def cmd_params(args):
@@ -178,6 +229,22 @@ def main(argv=None):
     _common(p)
     p.add_argument("--at", type=_at, required=True, metavar="X,Y", help="column, row from the top left")
     p.set_defaults(fn=cmd_probe)
+    p = sub.add_parser("compare", help="A and B of the same state and their difference, as one labelled PNG "
+                                       "with a JSON sidecar of the difference statistics")
+    _common(p)
+    p.add_argument("--a", action="append", metavar="NAME=VALUE",
+                   help="a parameter of side A (repeatable); preset=lecture or preset=learnopengl sets a "
+                        "whole convention preset")
+    p.add_argument("--b", action="append", metavar="NAME=VALUE", help="a parameter of side B (repeatable)")
+    p.add_argument("--a-label", help="label of side A (default: what differs)")
+    p.add_argument("--b-label", help="label of side B (default: what differs)")
+    p.add_argument("--title", help="a title above the figure")
+    p.add_argument("--diff-max", type=_float_in("--diff-max", 0.0, 1e5), default=0.0, metavar="X",
+                   help="top of the difference's scale, 0 to 1e5 (default 0: the largest difference, rounded up)")
+    p.add_argument("--diff-log", action="store_true", help="the difference on a log10 scale (three decades)")
+    p.add_argument("--out", required=True, help="output PNG (the sidecar is the same name with .json)")
+    p.add_argument("--raw", help="also write A, B and the difference as floats to this .npz")
+    p.set_defaults(fn=cmd_compare, argv=None)
     p = sub.add_parser("params", help="list the parameters, their ranges and defaults")
     p.set_defaults(fn=cmd_params)
     p = sub.add_parser("lut", help="write the split-sum BRDF table (Karis 2013) as a .npy")
@@ -200,6 +267,8 @@ def main(argv=None):
     p.add_argument("--normal-map", metavar="IMAGE", help="a normal map image of your own for normal_map=image")
     p.set_defaults(fn=cmd_serve)
     args = ap.parse_args(argv)
+    if hasattr(args, "argv"):
+        args.argv = list(sys.argv[1:] if argv is None else argv)
     try:
         rc = args.fn(args)
     except ParamError as e:

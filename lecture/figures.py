@@ -47,13 +47,14 @@ from .params import MIN_ROUGHNESS, PARAMS, ParamError, alpha_of, validate
 DEFAULT_SIZE = 2048
 SUPERSAMPLE = 2
 MAX_SIZE = 4096  # lecture.render.MAX_SIZE (not imported: no GL in this module's import)
-KINDS = ("render", "sweep", "grid", "plot")
+KINDS = ("render", "sweep", "grid", "plot", "compare")
 PLOT_KINDS = ("polar", "curve_D", "curve_G", "curve_F", "albedo", "lobe")
 FIELDS = {
     "render": {"name", "kind", "params", "size", "supersample", "title"},
     "sweep": {"name", "kind", "params", "size", "supersample", "sweep", "title"},
     "grid": {"name", "kind", "params", "size", "supersample", "rows", "cols", "title"},
     "plot": {"name", "kind", "params", "plot", "term", "log", "cos_weighted", "overlay", "size", "title"},
+    "compare": {"name", "kind", "params", "a", "b", "size", "title"},  # lecture.compare
 }
 PLOT_FORMATS = ("svg", "pdf", "png")
 _NAME = re.compile(r"^[a-z0-9][a-z0-9-]*$")
@@ -217,6 +218,8 @@ def parse_figure(slide, i: int, raw: Any, default_size: int = DEFAULT_SIZE) -> F
         P = check(params)
     except ParamError as e:
         raise FigureError(_where_field(f"{where}.params", e, PARAMS)) from None
+    if kind == "compare":
+        return _parse_compare(slide, i, raw, params, check, where, default_size, title)
     ss = _int_field(raw, "supersample", 1, 4, SUPERSAMPLE, where)
     if kind == "render":
         size = _int_field(raw, "size", 16, MAX_SIZE, default_size, where)
@@ -245,6 +248,30 @@ def parse_figure(slide, i: int, raw: Any, default_size: int = DEFAULT_SIZE) -> F
             tiles.append(line)
     return Figure(slide.id, slide.file, i, name, kind, P, size=tile, supersample=ss, tiles=tiles,
                   title=title)
+
+
+def _parse_compare(slide, i, raw, params, check, where, default_size, title) -> Figure:
+    """kind compare: ``a`` and ``b``, each {label, set: {name: value}} (set may use
+    preset: lecture / learnopengl), over the shared ``params``; ``size`` is one image's."""
+    from .compare import MAX_SIZE as CMP_MAX, expand
+    tiles = []
+    for side in ("a", "b"):
+        entry = raw.get(side)
+        if not isinstance(entry, dict) or not isinstance(entry.get("set"), dict):
+            raise FigureError(f"{where}.{side} must be {{label: ..., set: {{name: value}}}}")
+        unknown = sorted(set(entry) - {"label", "set"})
+        if unknown:
+            raise FigureError(f"{where}.{side}.{unknown[0]}: unknown field (known: label, set)")
+        try:
+            Q = check({**params, **expand(entry["set"])})
+        except ParamError as e:
+            raise FigureError(_where_field(f"{where}.{side}.set", e, PARAMS)) from None
+        tiles.append((str(entry.get("label", "")), Q))
+    if tiles[0][1]["view"] != tiles[1][1]["view"]:
+        raise FigureError(f"{where}: a and b show different views: a comparison shows one term (set view in params)")
+    size = _int_field(raw, "size", 16, CMP_MAX, min(CMP_MAX, max(16, default_size // 2)), where)
+    return Figure(slide.id, slide.file, i, raw["name"], "compare", tiles[0][1], size=size, supersample=1,
+                  tiles=[tiles], title=title)
 
 
 def declared_figures(deck, only: list[str] | None = None, default_size: int = DEFAULT_SIZE) -> list[Figure]:
@@ -361,6 +388,22 @@ def command(P: dict, size: int, supersample: int, out: str) -> list[str]:
     for k, v in P.items():
         if k != "view":
             argv += ["--set", f"{k}={_set_value(v)}"]
+    return argv + ["--out", out]
+
+
+def compare_command(cmp, a_label: str, b_label: str, title: str, out: str) -> list[str]:
+    """The ``pbr-lecture compare`` argv that reproduces a comparison figure."""
+    argv = ["pbr-lecture", "compare", cmp.A["view"], "--size", str(cmp.size)]
+    for k, v in cmp.A.items():
+        if k == "view":
+            continue
+        if cmp.B[k] == v:
+            argv += ["--set", f"{k}={_set_value(v)}"]
+        else:
+            argv += ["--a", f"{k}={_set_value(v)}", "--b", f"{k}={_set_value(cmp.B[k])}"]
+    for flag, text in (("--a-label", a_label), ("--b-label", b_label), ("--title", title)):
+        if text:
+            argv += [flag, text]
     return argv + ["--out", out]
 
 
@@ -484,7 +527,14 @@ def run_render_task(renderer, task: dict) -> dict:
     gl_renderer = gl.describe(renderer.ctx)["GL_RENDERER"]
     size, ss = task["size"], task["supersample"]
     side = _sidecar(task, gl_renderer, [png.name, f"{name}.json"])
-    if task["kind"] == "render":
+    if task["kind"] == "compare":
+        from . import compare
+        (la, A), (lb, B) = task["tiles"][0]
+        cmp = compare.compare(renderer, A, B, size)
+        img, layout = compare.figure(cmp, la, lb, task["title"])
+        side.update({"layout": layout, **compare.sidecar(cmp, la, lb),
+                     "reproduce": shlex.join(compare_command(cmp, la, lb, task["title"], png.name))})
+    elif task["kind"] == "render":
         img = render_image(renderer, task["P"], size, ss)
         side.update(_image_entry(task["P"], size, ss, png.name))
     else:

@@ -214,6 +214,25 @@ PARAMS: dict[str, Param] = {p.name: p for p in [
        help="Rotation of the environment about the vertical axis."),
     _p("env_intensity", "float", 1.0, label="Environment intensity", min=0.0, max=4.0, step=0.01,
        help="Multiplies the environment's radiance."),
+    # --- other shaders' conventions, for A/B comparisons (lecture/compare.py) ---
+    _p("normal_green", "choice", "+y", label="Normal map green", options=("+y", "-y"),
+       help="What the normal map's green channel means: +y = up, towards the texture's top (OpenGL, "
+            "glTF, Blender, LearnOpenGL); -y = down (DirectX, Unreal): the shader flips n_t.y. The "
+            "generated maps are stored +y, so -y shows a map read with the other convention: every "
+            "bump lit from the wrong side vertically."),
+    _p("roughness_clamp", "bool", True, label="Clamp roughness",
+       help=f"On: perceptual roughness below {MIN_ROUGHNESS} is clamped to it (Filament), so D stays "
+            "finite. Off: used as given, as LearnOpenGL's PBR chapter does: at roughness 0 the "
+            "highlight vanishes (D = 0 everywhere but the exact mirror direction)."),
+    _p("spec_denominator", "choice", "clamp_nv", label="Specular denominator",
+       options=("clamp_nv", "plus_epsilon"),
+       help="clamp_nv: D F G / (4 max(n.v, 1e-4) (n.l)), zero where n.l <= 0 (this lecture, as "
+            "Filament clamps n.v); plus_epsilon: D F G / (4 max(n.v, 0) max(n.l, 0) + 0.0001) "
+            "(LearnOpenGL), which dims the specular wherever 4 (n.v)(n.l) is not large against 1e-4."),
+    _p("ambient", "float", 0.0, label="Ambient", min=0.0, max=1.0, step=0.01,
+       help="A constant ambient ambient * albedo added to L_o (LearnOpenGL's vec3(0.03) * albedo * ao "
+            "with ao = 1): a heuristic stand-in for the missing indirect light, not physically based; "
+            "0 = none."),
 ]}
 
 
@@ -241,12 +260,12 @@ def validate(values: dict[str, Any], decl: dict[str, Param] | None = None) -> di
     return out
 
 
-def parse_sets(pairs: list[str]) -> dict[str, str]:
+def parse_sets(pairs: list[str], flag: str = "--set") -> dict[str, str]:
     """CLI ``--set name=value`` pairs into a dict (values are checked by :func:`validate`)."""
     out = {}
     for s in pairs:
         if "=" not in s:
-            raise ParamError(f"--set {s!r} is not name=value")
+            raise ParamError(f"{flag} {s!r} is not name=value")
         k, v = s.split("=", 1)
         out[k.strip()] = v.strip()
     return out
@@ -255,7 +274,7 @@ def parse_sets(pairs: list[str]) -> dict[str, str]:
 def alpha_of(params: dict) -> float:
     """alpha as the shader computes it (lecture.brdf.alphaFromRoughness)."""
     from .brdf import alphaFromRoughness
-    return float(alphaFromRoughness(params["roughness"], params["alpha_remap"]))
+    return float(alphaFromRoughness(params["roughness"], params["alpha_remap"], params.get("roughness_clamp", True)))
 
 
 def uniform_value(p: Param, v: Any):

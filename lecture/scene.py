@@ -59,17 +59,18 @@ def evalLight(n, v, p, lightPos, intensity, P) -> Terms:
     l = toLight / np.sqrt(dist2)[..., None]
     h = halfVector(l, v, n)
     NoL, NoV, NoH, HoV = _dot(n, l), _dot(n, v), _dot(n, h), _dot(h, v)
-    alpha = brdf.alphaFromRoughness(P["roughness"], P["alpha_remap"])
-    k = brdf.k_Direct(P["roughness"]) if P["k_mode"] == "direct" else brdf.k_IBL(alpha)
+    alpha = brdf.alphaFromRoughness(P["roughness"], P["alpha_remap"], P["roughness_clamp"])
+    k = brdf.k_Direct(P["roughness"], P["roughness_clamp"]) if P["k_mode"] == "direct" else brdf.k_IBL(alpha)
     nxh = np.cross(n, h)
-    D = brdf.D_GGX(NoH, _dot(nxh, nxh), alpha)
+    D = brdf.D_GGX(NoH, _dot(nxh, nxh), alpha) if alpha > 0 else np.zeros_like(NoH)
     G1_l = brdf.G1_SchlickGGX(NoL, k)
     G1_v = brdf.G1_SchlickGGX(NoV, k)
     G = brdf.G_Smith(NoV, NoL, k)
     albedo = np.asarray(P["albedo"], float)
     F = brdf.F_Schlick(HoV, brdf.F0_Metalness(albedo, P["metalness"], P["f0_dielectric"]))
     kd = brdf.kd_Metalness(F, P["metalness"])
-    specular = brdf.Specular_CookTorrance(D, F, G, NoV, NoL)
+    specular = (brdf.Specular_CookTorrance if P["spec_denominator"] == "clamp_nv"
+                else brdf.Specular_CookTorranceEpsilon)(D, F, G, NoV, NoL)
     diffuse = kd * brdf.Fd_Lambert(albedo)
     f_r = brdf.BRDF_CookTorrance(kd, albedo, specular)
     Li = np.repeat((intensity / dist2)[..., None], 3, axis=-1)
@@ -87,7 +88,7 @@ def outgoingRadiance(key: Terms, n, v, p, P):
         fill = evalLight(n, v, p, lightPosition(P["fill_theta"], P["fill_phi"], P["fill_distance"]),
                          P["fill_intensity"], P)
         Lo = Lo + fill.f_r * fill.Li * np.maximum(fill.NoL, 0.0)[..., None]
-    return Lo
+    return Lo + P["ambient"] * np.asarray(P["albedo"], float)
 
 
 def viewValue(t: Terms, Lo, n, view: str, nt=None):
@@ -138,7 +139,7 @@ def render_sphere(P, size: int, normal_texture=None):
             normal_texture = decode_normals(normal_map(P["normal_map"], NORMAL_MAP_SIZE))
         T, B = sphereTangents(n)
         nt = tangentNormal(sampleBilinear(normal_texture, sphereMapUV(n, P["normal_tiling"])),
-                           P["normal_strength"])
+                           P["normal_strength"], P["normal_green"])
         ns = perturbNormal(n, T, B, nt)
     t, Lo = shade(ns, n, P)
     value = viewValue(t, Lo, ns, P["view"], nt)
@@ -149,10 +150,13 @@ def render_sphere(P, size: int, normal_texture=None):
 NORMAL_MAP_SIZE = 256  # the generated maps' size on the GPU
 
 
-def tangentNormal(stored, strength):
-    """The stored n_t with its tangential part scaled by strength, renormalised."""
+def tangentNormal(stored, strength, normal_green="+y"):
+    """The stored n_t with its tangential part scaled by strength, renormalised; normal_green="-y"
+    (the GLSL reads the uniform of that name) flips n_t.y."""
     stored = np.asarray(stored, float)
     t = np.concatenate([stored[..., :2] * strength, stored[..., 2:3]], axis=-1)
+    if normal_green == "-y":
+        t[..., 1] = -t[..., 1]
     len2 = _dot(t, t)
     ok = (len2 > 1e-20)[..., None]
     return np.where(ok, t / np.sqrt(np.where(ok[..., 0], len2, 1.0))[..., None], np.array([0.0, 0.0, 1.0]))

@@ -86,3 +86,23 @@ vec3 kd_Metalness(vec3 F, float metalness) {
 vec3 BRDF_CookTorrance(vec3 kd, vec3 albedo, vec3 specular) {
     return kd * Fd_Lambert(albedo) + specular;
 }
+
+// --- other shaders' conventions, for the A/B comparisons (lecture/compare.py) ---
+// The roughness clamp as a switch (roughness_clamp): off uses the perceptual roughness as given,
+// as LearnOpenGL's PBR chapter does.
+float alphaFromRoughness(float roughness, bool remap, bool clampRoughness) {
+    float r = clampRoughness ? max(roughness, MIN_ROUGHNESS) : roughness;
+    return remap ? r * r : r;
+}
+
+float k_Direct(float roughness, bool clampRoughness) {
+    float r = (clampRoughness ? max(roughness, MIN_ROUGHNESS) : roughness) + 1.0;
+    return r * r / 8.0;
+}
+
+// de Vries, LearnOpenGL "PBR / Lighting" (2016): the specular denominator
+// 4 max(n.v, 0) max(n.l, 0) + 0.0001 instead of clamping n.v; below the horizon G is 0.
+const float SPEC_EPSILON = 0.0001;
+vec3 Specular_CookTorranceEpsilon(float D, vec3 F, float G, float NoV, float NoL) {
+    return D * F * G / (4.0 * max(NoV, 0.0) * max(NoL, 0.0) + SPEC_EPSILON);
+}

@@ -16,6 +16,9 @@ uniform float fill_theta;
 uniform float fill_phi;
 uniform float fill_distance;
 uniform float fill_intensity;
+uniform bool roughness_clamp;  // other shaders' conventions (lecture/compare.py), see lecture/params.py
+uniform int spec_denominator;  // 0 clamp_nv (this lecture), 1 plus_epsilon (LearnOpenGL)
+uniform float ambient;         // LearnOpenGL's constant ambient * albedo (a heuristic; 0 = none)
 // The choices below are compiled in (one program variant per combination, built on first use),
 // so the shader does only the work the chosen view needs; without SPECIALISE they are uniforms.
 #ifdef SPECIALISE
@@ -59,16 +62,18 @@ Terms evalLight(vec3 n, vec3 v, vec3 p, vec3 lightPos, float intensity) {
     t.NoV = dot(n, v);
     t.NoH = dot(n, t.h);
     t.HoV = dot(t.h, v);
-    t.alpha = alphaFromRoughness(roughness, alpha_remap);
-    t.k = k_mode == 0 ? k_Direct(roughness) : k_IBL(t.alpha);
+    t.alpha = alphaFromRoughness(roughness, alpha_remap, roughness_clamp);
+    t.k = k_mode == 0 ? k_Direct(roughness, roughness_clamp) : k_IBL(t.alpha);
     vec3 nxh = cross(n, t.h);
     t.D = D_GGX(t.NoH, dot(nxh, nxh), t.alpha);
+    if (t.alpha <= 0.0) t.D = 0.0;  // unclamped roughness 0: a delta no pixel samples (not 0/0)
     t.G1_l = G1_SchlickGGX(t.NoL, t.k);
     t.G1_v = G1_SchlickGGX(t.NoV, t.k);
     t.G = G_Smith(t.NoV, t.NoL, t.k);
     t.F = F_Schlick(t.HoV, F0_Metalness(albedo, metalness, f0_dielectric));
     t.kd = kd_Metalness(t.F, metalness);
-    t.specular = Specular_CookTorrance(t.D, t.F, t.G, t.NoV, t.NoL);
+    t.specular = spec_denominator == 0 ? Specular_CookTorrance(t.D, t.F, t.G, t.NoV, t.NoL)
+                                       : Specular_CookTorranceEpsilon(t.D, t.F, t.G, t.NoV, t.NoL);
     t.diffuse = t.kd * Fd_Lambert(albedo);
     t.f_r = BRDF_CookTorrance(t.kd, albedo, t.specular);
     t.Li = vec3(intensity / dist2);
@@ -82,7 +87,7 @@ vec3 outgoingRadiance(Terms key, vec3 n, vec3 v, vec3 p) {
         Terms fill = evalLight(n, v, p, lightPosition(fill_theta, fill_phi, fill_distance), fill_intensity);
         Lo += fill.f_r * fill.Li * max(fill.NoL, 0.0);
     }
-    return Lo;
+    return Lo + ambient * albedo;
 }
 
 // The value of the soloed view; the term views use the key light.
@@ -104,6 +109,7 @@ vec3 viewValue(Terms t, vec3 Lo, vec3 n, vec3 nt) {
 // the geometry, the silhouette and the point p stay as they were. Mirrored by lecture/scene.py.
 uniform float normal_strength;
 uniform float normal_tiling;
+uniform int normal_green;     // 0 +y (OpenGL: green = up), 1 -y (DirectX: green = down)
 uniform float env_rotation;   // degrees about the vertical (y) axis
 uniform float env_intensity;
 #ifdef SPECIALISE
@@ -121,6 +127,7 @@ uniform sampler2D u_normal_map;
 // The stored n_t with its tangential part scaled by normal_strength, renormalised.
 vec3 tangentNormal(vec3 stored, float strength) {
     vec3 t = vec3(stored.xy * strength, stored.z);
+    if (normal_green == 1) t.y = -t.y;  // a -y (DirectX) map read as this lecture's +y
     float len2 = dot(t, t);
     return len2 > 1e-20 ? t * inversesqrt(len2) : vec3(0.0, 0.0, 1.0);
 }
