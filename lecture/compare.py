@@ -39,7 +39,7 @@ CONVENTIONS = tuple(n for n in (
 DISPLAY_ONLY = ("exposure", "tonemap", "encoding", "display", "scale_max", "log_scale")
 
 # Convention presets: this lecture's defaults, and LearnOpenGL's "PBR / Lighting" chapter
-# (de Vries, https://learnopengl.com/PBR/Lighting, its fragment shader 1.1.lighting.fs):
+# (de Vries, https://learnopengl.com/PBR/Lighting, its fragment shader src/6.pbr/1.1.lighting/1.1.pbr.fs in JoeyDeVries/LearnOpenGL):
 # alpha = roughness^2 in DistributionGGX, k = (roughness + 1)^2 / 8 in GeometrySchlickGGX,
 # GeometrySmith = G1(n.v) G1(n.l), fresnelSchlick(clamp(h.v, 0, 1), F0), F0 = mix(0.04, albedo,
 # metallic), kD = (1 - F)(1 - metallic), the denominator 4 max(n.v, 0) max(n.l, 0) + 0.0001, no
@@ -341,3 +341,64 @@ def frame_header(cmp: Comparison) -> dict:
     return {"stats": cmp.stats, "unit": cmp.unit, "domain": cmp.domain, "scale_max": cmp.top,
             "log_scale": cmp.log, "a_label": side_label(cmp.A, cmp.B), "b_label": side_label(cmp.B, cmp.A),
             "a_scale_max": cmp.A["scale_max"] or None, "view": cmp.A["view"]}
+
+
+# -- the page's A/B mode (run in a render worker) ---------------------------------------------------
+AB_FIELDS = ("a", "b")
+
+
+def parse_ab(msg: dict, demo) -> tuple[dict, dict]:
+    """The A and B of a page's ``{type: "ab" | "ab_probe", params, a, b}`` message, validated by
+    the demo (its fixed values, its narrowed ranges); errors name the side and the parameter."""
+    params = msg.get("params", {})
+    if not isinstance(params, dict):
+        raise ParamError("params must be an object of name: value")
+    a, b = msg.get("a", {}), msg.get("b", {})
+    return ab_params(params, a, b, demo.validate)
+
+
+def _worker_renderer():
+    """This render worker's Renderer."""
+    try:
+        from . import jobs
+        return jobs.renderer()
+    except ImportError:
+        from . import workers
+        return workers._renderer
+
+
+_CACHE: dict = {}
+
+
+def _key(P: dict) -> tuple:
+    return tuple(sorted((k, repr(v)) for k, v in P.items()))
+
+
+def cached(renderer, A: dict, B: dict, size: int) -> Comparison:
+    """The comparison of A and B at size, kept for the probe that follows it (the last two)."""
+    key = (_key(A), _key(B), int(size))
+    if key not in _CACHE:
+        if len(_CACHE) >= 2:
+            _CACHE.pop(next(iter(_CACHE)))
+        _CACHE[key] = compare(renderer, A, B, size)
+    return _CACHE[key]
+
+
+def job_ab(A: dict, B: dict, size: int, quality: int = 90) -> tuple[dict, bytes]:
+    """A, B and the difference as three JPEGs one after the other; the header says each one's
+    length (``parts``), the statistics, the difference's scale and unit."""
+    import time
+    import simplejpeg
+    t0 = time.perf_counter()
+    cmp = cached(_worker_renderer(), A, B, size)
+    parts = [simplejpeg.encode_jpeg(np.ascontiguousarray(img), quality=quality, colorspace="RGB",
+                                    colorsubsampling="420")
+             for img in (cmp.a_display, cmp.b_display, cmp.difference_image())]
+    meta = {**frame_header(cmp), "size": int(size), "parts": [len(p) for p in parts],
+            "render_ms": (time.perf_counter() - t0) * 1e3}
+    return meta, b"".join(parts)
+
+
+def job_ab_probe(A: dict, B: dict, size: int, x: int, y: int) -> dict:
+    r = _worker_renderer()
+    return probe(r, cached(r, A, B, size), x, y)

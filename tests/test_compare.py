@@ -181,7 +181,7 @@ def test_bad_comparisons_name_what_is_wrong():
 # -- LearnOpenGL ------------------------------------------------------------------------------------
 def learnopengl_color(N, V, P_world, lights, albedo, metallic, roughness, ao=1.0):
     """A transcription in numpy of the fragment shader of LearnOpenGL's "PBR / Lighting" chapter
-    (de Vries, learnopengl.com/PBR/Lighting, 1.1.lighting.fs), written from that chapter and not
+    (de Vries, learnopengl.com/PBR/Lighting; src/6.pbr/1.1.lighting/1.1.pbr.fs), written from that chapter and not
     from lecture/brdf.py: the returned (color before, color after) its Reinhard and gamma."""
     PI = 3.14159265359
     dot = lambda a, b: np.sum(a * b, -1)  # noqa: E731
