@@ -54,7 +54,7 @@ FIELDS = {
     "sweep": {"name", "kind", "params", "size", "supersample", "sweep", "title"},
     "grid": {"name", "kind", "params", "size", "supersample", "rows", "cols", "title"},
     "plot": {"name", "kind", "params", "plot", "term", "log", "cos_weighted", "overlay", "size", "title"},
-    "compare": {"name", "kind", "params", "a", "b", "size", "title"},  # lecture.compare
+    "compare": {"name", "kind", "params", "a", "b", "size", "title", "log"},  # lecture.compare
 }
 PLOT_FORMATS = ("svg", "pdf", "png")
 _NAME = re.compile(r"^[a-z0-9][a-z0-9-]*$")
@@ -270,8 +270,11 @@ def _parse_compare(slide, i, raw, params, check, where, default_size, title) -> 
     if tiles[0][1]["view"] != tiles[1][1]["view"]:
         raise FigureError(f"{where}: a and b show different views: a comparison shows one term (set view in params)")
     size = _int_field(raw, "size", 16, CMP_MAX, min(CMP_MAX, max(16, default_size // 2)), where)
+    log = raw.get("log", False)
+    if not isinstance(log, bool):
+        raise FigureError(f"{where}.log={log!r} must be true or false (the difference on a log10 scale)")
     return Figure(slide.id, slide.file, i, raw["name"], "compare", tiles[0][1], size=size, supersample=1,
-                  tiles=[tiles], title=title)
+                  tiles=[tiles], title=title, options={"log": log})
 
 
 def declared_figures(deck, only: list[str] | None = None, default_size: int = DEFAULT_SIZE) -> list[Figure]:
@@ -404,7 +407,7 @@ def compare_command(cmp, a_label: str, b_label: str, title: str, out: str) -> li
     for flag, text in (("--a-label", a_label), ("--b-label", b_label), ("--title", title)):
         if text:
             argv += [flag, text]
-    return argv + ["--out", out]
+    return argv + (["--diff-log"] if cmp.log else []) + ["--out", out]
 
 
 def jsonable(P: dict) -> dict:
@@ -530,7 +533,7 @@ def run_render_task(renderer, task: dict) -> dict:
     if task["kind"] == "compare":
         from . import compare
         (la, A), (lb, B) = task["tiles"][0]
-        cmp = compare.compare(renderer, A, B, size)
+        cmp = compare.compare(renderer, A, B, size, log=task["options"].get("log", False))
         img, layout = compare.figure(cmp, la, lb, task["title"])
         side.update({"layout": layout, **compare.sidecar(cmp, la, lb),
                      "reproduce": shlex.join(compare_command(cmp, la, lb, task["title"], png.name))})

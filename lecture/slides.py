@@ -14,6 +14,9 @@ A demo declaration (front matter ``demo:``):
         - {label: Gold, set: {metalness: 1, albedo: [1.0, 0.71, 0.29]}}
       plots: [polar, lobe, curve_D]   # optional plots beside the render
       compare: {label: point lights, set: {lighting: point}}  # optional: side by side, these changed
+      ab:                         # optional: the A/B mode opens on these two conventions (lecture.compare)
+        a: {label: "alpha = roughness^2", set: {alpha_remap: true}}
+        b: {label: "alpha = roughness", set: {alpha_remap: false}}   # set may use preset: learnopengl
 
 Every field is checked when the deck loads: a bad declaration names its slide file and field.
 """
@@ -55,6 +58,7 @@ class Demo:
     plots: list[str]
     primary_views: int = 0            # how many of ``views`` the slide declared
     compare: dict | None = None       # {label, set}: the same state with these changes, side by side
+    ab: dict | None = None            # {a: {label, set}, b: {label, set}}: the A/B mode's opening conventions
 
     def defaults(self) -> dict:
         return validate({**self.fixed, "view": self.views[0]}, self.decl)
@@ -72,7 +76,7 @@ class Demo:
         return {"views": self.views, "primary_views": self.primary_views or len(self.views),
                 "params": [p.public() for p in self.params.values()],
                 "fixed": {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.fixed.items()},
-                "presets": self.presets, "plots": self.plots, "compare": self.compare,
+                "presets": self.presets, "plots": self.plots, "compare": self.compare, "ab": self.ab,
                 "defaults": {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.defaults().items()}}
 
 
@@ -104,9 +108,9 @@ def _parse_demo(raw: Any, where: str) -> Demo:
         return SlideError(f"{where}: demo.{fld}: {msg}")
     if not isinstance(raw, dict):
         raise err("", "must be a mapping")
-    unknown = set(raw) - {"views", "params", "fixed", "presets", "plots", "compare"}
+    unknown = set(raw) - {"views", "params", "fixed", "presets", "plots", "compare", "ab"}
     if unknown:
-        raise err(sorted(unknown)[0], "unknown field (known: views, params, fixed, presets, plots, compare)")
+        raise err(sorted(unknown)[0], "unknown field (known: views, params, fixed, presets, plots, compare, ab)")
     views = raw.get("views") or ["full"]
     if not isinstance(views, list) or not views:
         raise err("views", "must be a non-empty list")
@@ -136,6 +140,9 @@ def _parse_demo(raw: Any, where: str) -> Demo:
     compare = raw.get("compare")
     if compare is not None:
         _check_set(compare, decl, err, "compare")
+    ab = raw.get("ab")
+    if ab is not None:
+        ab = _parse_ab(ab, decl, err)
     plots = raw.get("plots") or []
     for p in plots:
         if p not in PLOTS:
@@ -144,7 +151,26 @@ def _parse_demo(raw: Any, where: str) -> Demo:
     declared_views = list(views)
     views = declared_views + [v for v in SOLO_VIEWS if v not in declared_views]
     return Demo(views=views, params=params, decl=decl, fixed=fixed, presets=presets, plots=list(plots),
-                primary_views=len(declared_views), compare=compare)
+                primary_views=len(declared_views), compare=compare, ab=ab)
+
+
+def _parse_ab(raw, decl, err) -> dict:
+    """ab: {a: {label, set}, b: {label, set}}; ``preset: NAME`` in a set is expanded
+    (lecture.compare.PRESETS), every value checked."""
+    from .compare import expand
+    if not isinstance(raw, dict) or set(raw) != {"a", "b"}:
+        raise err("ab", "must be {a: {label, set}, b: {label, set}}")
+    out = {}
+    for side in ("a", "b"):
+        entry = raw[side]
+        if isinstance(entry, dict) and isinstance(entry.get("set"), dict):
+            try:
+                entry = {**entry, "set": expand(entry["set"])}
+            except ParamError as e:
+                raise err(f"ab.{side}", str(e)) from None
+        _check_set(entry, decl, err, f"ab.{side}")
+        out[side] = entry
+    return out
 
 
 def _check_set(entry, decl, err, where: str) -> None:

@@ -344,3 +344,32 @@ def test_figures_declare_comparisons(gl, tmp_path):
                          ({"size": 4096}, "figures[0].size=4096 is not allowed: an integer from 16 to 1024")]:
         with pytest.raises(figures.FigureError, match=re.escape(message)):
             figures.parse_figure(slide, 0, {**raw, **bad})
+
+
+# -- the slides' declarations -----------------------------------------------------------------------
+def test_slides_open_the_ab_mode_on_their_convention():
+    from lecture.slides import load_deck
+    deck = {s.id: s for s in load_deck()}
+    want = {"ggx": "alpha_remap", "schlick-ggx": "k_mode", "tonemap": "tonemap",
+            "input-normal-map": "normal_green"}
+    for sid, name in want.items():
+        ab = deck[sid].demo.ab
+        assert ab and ab["a"]["set"][name] != ab["b"]["set"][name], sid
+    ys = deck["your-shader"]
+    assert ys.demo.ab["b"]["set"] == {k: (list(v) if isinstance(v, tuple) else v)
+                                      for k, v in compare.PRESETS["learnopengl"].items()}
+    ids = [s.id for s in load_deck()]
+    assert ids.index("your-shader") == ids.index("references") - 1
+
+
+@pytest.mark.parametrize("ab, words", [
+    ("{a: {label: x, set: {}}}", "demo.ab: must be {a: {label, set}, b: {label, set}}"),
+    ("{a: {label: x, set: {}}, b: {label: y, set: {normal_green: z}}}", "demo.ab.b: normal_green=z is not a known option"),
+    ("{a: {label: x, set: {preset: unreal}}, b: {label: y, set: {}}}", "demo.ab.a: preset=unreal is not a known preset"),
+])
+def test_bad_ab_declarations_name_the_file_and_field(tmp_path, ab, words):
+    from lecture.slides import SlideError, load_deck
+    (tmp_path / "010-x.md").write_text(f"---\nid: x\ntitle: X\ndemo: {{ab: {ab}}}\n---\nbody\n")
+    with pytest.raises(SlideError) as e:
+        load_deck(tmp_path)
+    assert "010-x.md" in str(e.value) and words in str(e.value), str(e.value)
