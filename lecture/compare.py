@@ -34,7 +34,7 @@ from .params import PARAMS, ParamError, validate
 # declared in lecture/params.py; physics' g_model, diffuse_coupling, energy_compensation as they land.
 CONVENTIONS = tuple(n for n in (
     "alpha_remap", "roughness_clamp", "k_mode", "g_model", "diffuse_coupling", "energy_compensation",
-    "spec_denominator", "ambient", "normal_green", "tonemap", "encoding", "exposure") if n in PARAMS)
+    "spec_denominator", "ambient", "normal_green", "tonemap", "encoding") if n in PARAMS)
 # Parameters that change only how a value is displayed, not the value itself.
 DISPLAY_ONLY = ("exposure", "tonemap", "encoding", "display", "scale_max", "log_scale")
 
@@ -214,7 +214,7 @@ def probe(renderer, cmp: Comparison, x: int, y: int) -> dict:
     pb = renderer.probe(cmp.B, cmp.size, x, y)
     va = [float(c) for c in cmp.a_linear[y, x]]
     vb = [float(c) for c in cmp.b_linear[y, x]]
-    out = {"pixel": [x, y], "size": cmp.size, "view": cmp.A["view"], "unit": UNITS[cmp.A["view"]],
+    out = {"pixel": [x, y], "size": cmp.size, "term": cmp.A["view"], "unit": UNITS[cmp.A["view"]],
            "domain": cmp.domain, "on_surface": bool(cmp.coverage[y, x] > 0),
            "a": pa, "b": pb,
            "value": {"a": va, "b": vb, "difference": [abs(p - q) for p, q in zip(va, vb)]},
@@ -340,7 +340,7 @@ def frame_header(cmp: Comparison) -> dict:
     """What the page's A/B mode shows beside the three images (JSON-able)."""
     return {"stats": cmp.stats, "unit": cmp.unit, "domain": cmp.domain, "scale_max": cmp.top,
             "log_scale": cmp.log, "a_label": side_label(cmp.A, cmp.B), "b_label": side_label(cmp.B, cmp.A),
-            "a_scale_max": cmp.A["scale_max"] or None, "view": cmp.A["view"]}
+            "a_scale_max": cmp.A["scale_max"] or None, "term": cmp.A["view"]}
 
 
 # -- the page's A/B mode (run in a render worker) ---------------------------------------------------

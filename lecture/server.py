@@ -29,7 +29,7 @@ WEB = Path(__file__).resolve().parent / "web"
 NODE_MODULES = Path(os.environ.get("PBR_NODE_MODULES", ROOT / "node_modules"))
 MAX_MESSAGE = 16 * 1024
 MIN_SIZE, MAX_SIZE, MAX_EXPORT = 32, 1024, 4096
-MESSAGE_TYPES = ("frame", "probe", "plot", "lobe")
+MESSAGE_TYPES = ("frame", "probe", "plot", "lobe", "ab", "ab_probe")  # ab: lecture.compare
 FRAME_QUALITY, DRAFT_QUALITY = 90, 75  # JPEG quality of a frame at rest and while a slider moves
 
 
@@ -245,6 +245,16 @@ class Session:
                 if slot not in ("main", "compare"):
                     raise BadRequest(f"slot={str(slot)[:20]!r} is not allowed: main or compare")
                 job["slot"] = slot
+            elif kind in ("ab", "ab_probe"):  # the A/B mode: {params, a, b}, validated by the demo
+                from . import compare
+                job["A"], job["B"] = compare.parse_ab(msg, demo)
+                job["slot"] = "ab"
+                job["size"] = _int(msg, "size", MIN_SIZE, compare.MAX_SIZE, 320)
+                if kind == "ab":
+                    job["quality"] = DRAFT_QUALITY if msg.get("draft") is True else FRAME_QUALITY
+                else:
+                    job["x"] = _int(msg, "x", 0, job["size"] - 1)
+                    job["y"] = _int(msg, "y", 0, job["size"] - 1)
             elif kind == "probe":
                 job["size"] = _int(msg, "size", MIN_SIZE, MAX_SIZE, 512)
                 job["x"] = _int(msg, "x", 0, job["size"] - 1)
@@ -296,6 +306,14 @@ class Session:
         elif job["type"] == "probe":
             out = await self.render_pool.run(workers.job_probe, job["P"], job["size"], job["x"], job["y"])
             await self.send_text({**base, **out})
+        elif job["type"] in ("ab", "ab_probe"):
+            from . import compare
+            if job["type"] == "ab":
+                meta, data = await self.render_pool.run(compare.job_ab, job["A"], job["B"], job["size"], job["quality"])
+                await self.send_binary({**base, **meta, "slot": "ab"}, data)
+            else:
+                out = await self.render_pool.run(compare.job_ab_probe, job["A"], job["B"], job["size"], job["x"], job["y"])
+                await self.send_text({**base, **out, "slot": "ab"})
         elif job["type"] == "plot":
             # plot data is numpy and takes under a millisecond: the render workers compute it
             # (a process of its own for it measured slower: one more process sharing two cores),

@@ -77,6 +77,7 @@ class Demo:
                 "params": [p.public() for p in self.params.values()],
                 "fixed": {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.fixed.items()},
                 "presets": self.presets, "plots": self.plots, "compare": self.compare, "ab": self.ab,
+                "ab_conventions": _ab_conventions(self.decl),
                 "defaults": {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.defaults().items()}}
 
 
@@ -154,13 +155,27 @@ def _parse_demo(raw: Any, where: str) -> Demo:
                 primary_views=len(declared_views), compare=compare, ab=ab)
 
 
+def _ab_conventions(decl) -> dict:
+    """What the page's A/B mode offers: each convention's declaration (no help text: the page is
+    small) and the presets (lecture.compare)."""
+    from .compare import CONVENTIONS, PRESET_LABELS, PRESETS
+    conv = []
+    for n in CONVENTIONS:
+        d = decl[n].public()
+        d.pop("help", None)
+        conv.append(d)
+    return {"params": conv, "presets": {k: {"label": PRESET_LABELS[k], "set": v} for k, v in PRESETS.items()}}
+
+
 def _parse_ab(raw, decl, err) -> dict:
     """ab: {a: {label, set}, b: {label, set}}; ``preset: NAME`` in a set is expanded
     (lecture.compare.PRESETS), every value checked."""
     from .compare import expand
-    if not isinstance(raw, dict) or set(raw) != {"a", "b"}:
-        raise err("ab", "must be {a: {label, set}, b: {label, set}}")
-    out = {}
+    if not isinstance(raw, dict) or not {"a", "b"} <= set(raw) <= {"a", "b", "open"}:
+        raise err("ab", "must be {a: {label, set}, b: {label, set}, open: true or false}")
+    if not isinstance(raw.get("open", False), bool):
+        raise err("ab.open", "must be true or false (whether the A/B mode is shown when the slide opens)")
+    out = {"open": raw.get("open", False)}
     for side in ("a", "b"):
         entry = raw[side]
         if isinstance(entry, dict) and isinstance(entry.get("set"), dict):

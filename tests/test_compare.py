@@ -363,7 +363,8 @@ def test_slides_open_the_ab_mode_on_their_convention():
 
 
 @pytest.mark.parametrize("ab, words", [
-    ("{a: {label: x, set: {}}}", "demo.ab: must be {a: {label, set}, b: {label, set}}"),
+    ("{a: {label: x, set: {}}}", "demo.ab: must be {a: {label, set}, b: {label, set}"),
+    ("{a: {label: x, set: {}}, b: {label: y, set: {}}, open: 2}", "demo.ab.open: must be true or false"),
     ("{a: {label: x, set: {}}, b: {label: y, set: {normal_green: z}}}", "demo.ab.b: normal_green=z is not a known option"),
     ("{a: {label: x, set: {preset: unreal}}, b: {label: y, set: {}}}", "demo.ab.a: preset=unreal is not a known preset"),
 ])
@@ -373,3 +374,90 @@ def test_bad_ab_declarations_name_the_file_and_field(tmp_path, ab, words):
     with pytest.raises(SlideError) as e:
         load_deck(tmp_path)
     assert "010-x.md" in str(e.value) and words in str(e.value), str(e.value)
+
+
+# -- the page's A/B mode ----------------------------------------------------------------------------
+def _ab_reply(ws):
+    """The next A/B reply: (header, [A, B, difference] as RGB arrays) or a text message."""
+    import io
+    import struct
+    from PIL import Image
+    m = ws.receive()
+    if m.get("bytes") is None:
+        return json.loads(m["text"]), None
+    data = m["bytes"]
+    n = struct.unpack("<I", data[:4])[0]
+    header = json.loads(data[4:4 + n])
+    at, imgs = 4 + n, []
+    for k in header["parts"]:
+        imgs.append(np.asarray(Image.open(io.BytesIO(data[at:at + k])).convert("RGB")))
+        at += k
+    return header, imgs
+
+
+def test_ab_over_the_websocket():
+    """An A/B frame and probe through the real app (its worker pool): three images, the
+    statistics of the render, the probe reading both; bad input named, the socket lives on."""
+    from fastapi.testclient import TestClient
+    from lecture.server import create_app
+    with TestClient(create_app(render_workers=1, warm=False)) as client, client.websocket_connect("/ws") as ws:
+        msg = {"type": "ab", "view": "ggx", "seq": 1, "size": 128, "params": {"roughness": 0.4},
+               "a": {"alpha_remap": True}, "b": {"alpha_remap": False}}
+        ws.send_text(json.dumps(msg))
+        header, (a, b, d) = _ab_reply(ws)
+        assert header["view"] == "ggx" and header["slot"] == "ab" and header["seq"] == 1 and header["term"] == "D"
+        assert header["unit"] == "1/sr" and header["stats"]["max"] > 1 and 0 < header["stats"]["share_over_one_code"] < 1
+        assert a.shape == b.shape == d.shape == (128, 128, 3) and np.abs(a.astype(int) - b).max() > 30
+        ws.send_text(json.dumps({**msg, "type": "ab_probe", "seq": 2, "x": 64, "y": 64}))
+        p, _ = _ab_reply(ws)
+        assert p["type"] == "ab_probe" and p["slot"] == "ab" and p["view"] == "ggx"
+        assert p["a"]["alpha"] == pytest.approx(0.16, rel=1e-5) and p["b"]["alpha"] == pytest.approx(0.4, rel=1e-5)
+        ws.send_text(json.dumps({**msg, "seq": 3, "b": {"normal_green": "z"}}))
+        err, _ = _ab_reply(ws)
+        assert err["type"] == "error" and err["message"].startswith("b: normal_green=z is not a known option")
+        ws.send_text(json.dumps({**msg, "seq": 4, "size": 4096}))
+        err, _ = _ab_reply(ws)
+        assert err["type"] == "error" and "size=4096 is not allowed: an integer from 32 to 1024" in err["message"]
+        ws.send_text(json.dumps({**msg, "seq": 5, "a": {}, "b": {}}))
+        header, (a, b, d) = _ab_reply(ws)
+        assert header["seq"] == 5 and header["stats"]["max"] == 0 and np.array_equal(a, b)
+
+
+def test_ab_mode_in_the_browser(tmp_path):
+    """The page: the closing slide opens on LearnOpenGL against this lecture (three painted images,
+    the statistics with their unit), hovering reads A, B and the difference, a preset makes B
+    equal to A (difference exactly 0), and any demo's A/B toggle works (GGX)."""
+    from lecture.e2e import browser, served, watch
+    with served() as url, browser() as b:
+        page = b.new_page(viewport={"width": 1920, "height": 1080})
+        problems = watch(page)
+        page.goto(url + "/#/your-shader")
+        painted = "(s) => { const p = document.querySelector(s + ' .ab-panel'); return p && !p.hidden && p.dataset.painted; }"
+        page.wait_for_function(painted, arg="#your-shader", timeout=60000)
+        std = page.evaluate("""() => [...document.querySelectorAll('#your-shader canvas.ab-frame')].map((c) => {
+            const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data; let s = 0, s2 = 0;
+            for (let i = 0; i < d.length; i += 4) { s += d[i + 1]; s2 += d[i + 1] * d[i + 1]; }
+            const n = d.length / 4; return Math.sqrt(s2 / n - (s / n) * (s / n)); })""")
+        assert len(std) == 3 and min(std) > 5, std  # A, B and the difference are all there, not blank
+        stats = page.inner_text("#your-shader .ab-stats")
+        assert "W/(m²·sr)" in stats and "% of the pixels differ by more than one 8-bit code" in stats
+        assert "LearnOpenGL" in page.inner_text("#your-shader .ab-panel figcaption:nth-of-type(1), #your-shader .ab-panel")
+        box = page.locator("#your-shader canvas.ab-d").bounding_box()
+        page.mouse.move(box["x"] + box["width"] * 0.55, box["y"] + box["height"] * 0.45)
+        page.wait_for_function("document.querySelector('#your-shader .ab-probe table') !== null", timeout=15000)
+        head = page.inner_text("#your-shader .ab-probe tr:first-child")
+        assert "A" in head and "B" in head and "|A − B|" in head
+        page.screenshot(path=str(tmp_path / "ab-your-shader.png"))
+        seq = int(page.get_attribute("#your-shader .ab-panel", "data-painted"))
+        page.click("#your-shader button.ab-preset-b-lecture")
+        page.wait_for_function(f"+document.querySelector('#your-shader .ab-panel').dataset.painted > {seq}", timeout=15000)
+        page.wait_for_function("document.querySelector('#your-shader .ab-stats').innerText.includes('max 0,')", timeout=15000)
+        assert "0.0% of the pixels" in page.inner_text("#your-shader .ab-stats")
+        page.goto(url + "/#/ggx")
+        page.wait_for_function("document.querySelector('#ggx canvas.frame') && document.querySelector('#ggx canvas.frame').dataset.painted", timeout=30000)
+        assert page.locator("#ggx .ab-panel").is_hidden()
+        page.click("#ggx button.ab-toggle")
+        page.wait_for_function(painted, arg="#ggx", timeout=30000)
+        assert "1/sr" in page.inner_text("#ggx .ab-stats")
+        assert "alpha = roughness" in page.inner_text("#ggx .ab-panel")
+        assert problems == []

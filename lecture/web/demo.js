@@ -20,6 +20,7 @@ import { ColorScale } from "./colorscale.js";
 import { Probe } from "./probe.js";
 import { PlotPanes } from "./plotpanes.js";
 import { FramePane } from "./panes.js";
+import { attach as attachAB } from "./compare.js";
 
 const DRAG_MS = 120, DRAG_SIZE = 320;
 
@@ -66,6 +67,7 @@ export class Demo extends EventTarget {
       this.cmp = this.addPane(new FramePane(this, { slot: "compare", set: this.decl.compare.set,
         label: this.decl.compare.label, sizes: [192, 320], className: "compare" }), "plots");
     }
+    this.ab = attachAB(this);  // the A/B mode (compare.js)
     for (const part of [this.scale, this.probe, this.controls, this.plots]) part.bind();
     this.syncControls();
     if (this.urlErrors.length) this.showError(this.urlErrors.join("; "));
@@ -86,7 +88,8 @@ export class Demo extends EventTarget {
   getState() {
     const params = { ...this.params };
     delete params.view;
-    return { params, view: this.value("view"), compare: this.cmp ? this.cmp.visible : false, pins: this.plots.getPins() };
+    return { params, view: this.value("view"), compare: this.cmp ? this.cmp.visible : false, pins: this.plots.getPins(),
+      ab: this.ab ? this.ab.getState() : undefined };
   }
   setState(state = {}) {
     if (state.params) {
@@ -97,6 +100,7 @@ export class Demo extends EventTarget {
     else if (state.params && "view" in state.params) this.params.view = state.params.view;
     if (state.pins !== undefined) this.plots.setPins(state.pins);
     if (state.compare !== undefined && this.cmp) this.cmp.setVisible(state.compare);
+    if (state.ab !== undefined && this.ab) this.ab.setState(state.ab);
     this.touch();
   }
   changed(name, value) { this.dispatchEvent(new CustomEvent("change", { detail: { name, value } })); }
@@ -174,6 +178,10 @@ export class Demo extends EventTarget {
   }
 
   onReply(header, payload) {
+    if (header.slot === "ab") {  // the A/B mode's frames and probes (compare.js)
+      const p = this.panes.ab;
+      return p && (header.type === "ab" ? p.onFrame(header, payload) : p.onReply(header));
+    }
     if (header.type === "frame" && header.slot && header.slot !== "main") {
       const pane = this.panes[header.slot];
       return pane && pane.onFrame(header, payload);
