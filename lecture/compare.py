@@ -358,13 +358,9 @@ def parse_ab(msg: dict, demo) -> tuple[dict, dict]:
 
 
 def _worker_renderer():
-    """This render worker's Renderer."""
-    try:
-        from . import jobs
-        return jobs.renderer()
-    except ImportError:
-        from . import workers
-        return workers._renderer
+    """This render worker's Renderer (lecture.jobs)."""
+    from . import jobs
+    return jobs.renderer()
 
 
 _CACHE: dict = {}

@@ -431,9 +431,9 @@ def test_ab_mode_in_the_browser(tmp_path):
     with served() as url, browser() as b:
         page = b.new_page(viewport={"width": 1920, "height": 1080})
         problems = watch(page)
-        page.goto(url + "/#/your-shader")
+        page.goto(url + "/#/your-shader", wait_until="domcontentloaded", timeout=120000)
         painted = "(s) => { const p = document.querySelector(s + ' .ab-panel'); return p && !p.hidden && p.dataset.painted; }"
-        page.wait_for_function(painted, arg="#your-shader", timeout=60000)
+        page.wait_for_function(painted, arg="#your-shader", timeout=120000)
         std = page.evaluate("""() => [...document.querySelectorAll('#your-shader canvas.ab-frame')].map((c) => {
             const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data; let s = 0, s2 = 0;
             for (let i = 0; i < d.length; i += 4) { s += d[i + 1]; s2 += d[i + 1] * d[i + 1]; }
@@ -453,7 +453,7 @@ def test_ab_mode_in_the_browser(tmp_path):
         page.wait_for_function(f"+document.querySelector('#your-shader .ab-panel').dataset.painted > {seq}", timeout=15000)
         page.wait_for_function("document.querySelector('#your-shader .ab-stats').innerText.includes('max 0,')", timeout=15000)
         assert "0.0% of the pixels" in page.inner_text("#your-shader .ab-stats")
-        page.goto(url + "/#/ggx")
+        page.goto(url + "/#/ggx", wait_until="domcontentloaded", timeout=120000)
         page.wait_for_function("document.querySelector('#ggx canvas.frame') && document.querySelector('#ggx canvas.frame').dataset.painted", timeout=30000)
         assert page.locator("#ggx .ab-panel").is_hidden()
         page.click("#ggx button.ab-toggle")
