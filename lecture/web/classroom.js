@@ -36,7 +36,6 @@ class Classroom {
 
   bind() {
     document.documentElement.classList.add("classroom");
-    this.link();
     this.buildBar();
     this.joinBox();
     for (const d of this.deck.demos.values()) this.watchDemo(d);
@@ -61,7 +60,6 @@ class Classroom {
   }
 
   // ---- the socket --------------------------------------------------------------------------------
-  link() { }
   connect() {
     const ws = new WebSocket(`${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/classroom/ws`);
     this.ws = ws;
