@@ -226,10 +226,10 @@ def bench_classroom(results: dict, events: int = 240, counts=(30, 100, 300)):
             if n == 30:
                 results["classroom_renders_per_state"] = r.get("renders_per_state")
                 results["classroom_renders_per_state_and_size"] = r.get("renders_per_state_and_size")
-            if r["p95"] is not None and r["p95"] < 100 and not r["missed"]:
+            # every size is tried (how it degrades is worth seeing); the max is the largest of an
+            # unbroken run of passes from the smallest
+            if r["p95"] is not None and r["p95"] < 100 and not r["missed"] and best == (counts[k - 1] if k else 0):
                 best = n
-            else:
-                break
         results["classroom_followers_max"] = best
 
 
