@@ -61,10 +61,15 @@ PRESET_LABELS = {"lecture": "this lecture", "learnopengl": "LearnOpenGL (PBR / L
 UNITS = {
     "full": "W/(m²·sr)", "D": "1/sr", "specular": "1/sr", "diffuse": "1/sr",
     "G1_l": "unitless", "G1_v": "unitless", "G": "unitless", "F": "unitless",
-    "normal": "unitless", "tangent_normal": "unitless",
+    "normal": "unitless", "tangent_normal": "unitless", "n_dot_l": "unitless", "kd": "unitless",
 }
 UNIT_NOTE = {"full": "radiance, for intensities in W/sr and lengths in m"}
 CODES = "8-bit codes"
+
+
+def unit_of(view: str) -> str:
+    """The unit of a view's value (a view added later without one: unitless, until declared)."""
+    return UNITS.get(view, "unitless")
 MAX_SIZE = 1024  # A, B and two read-backs each: the page and the CLI stay interactive
 
 
@@ -190,7 +195,7 @@ def compare(renderer, A: dict, B: dict, size: int, top: float = 0.0, log: bool =
     dom = domain_of(A, B) if domain == "auto" else domain
     if dom == "linear":
         diff = np.abs(a_raw[..., :3].astype(np.float64) - b_raw[..., :3].astype(np.float64)).max(axis=-1)
-        unit = UNITS[A["view"]]
+        unit = unit_of(A["view"])
     else:
         diff = np.abs(a_img.astype(np.float64) - b_img.astype(np.float64)).max(axis=-1)
         unit = CODES
@@ -202,9 +207,6 @@ def compare(renderer, A: dict, B: dict, size: int, top: float = 0.0, log: bool =
                       dom, unit, scale_top, bool(log), stats)
 
 
-_VALUE_KEY = {"full": "L_o", "D": "D", "G1_l": "G1_l", "G1_v": "G1_v", "G": "G", "F": "F"}
-
-
 def probe(renderer, cmp: Comparison, x: int, y: int) -> dict:
     """Pixel (x, y) of a comparison: everything the shader computed there under A and under B
     (Renderer.probe), the view's value in each and their difference, and the displayed codes."""
@@ -214,7 +216,7 @@ def probe(renderer, cmp: Comparison, x: int, y: int) -> dict:
     pb = renderer.probe(cmp.B, cmp.size, x, y)
     va = [float(c) for c in cmp.a_linear[y, x]]
     vb = [float(c) for c in cmp.b_linear[y, x]]
-    out = {"pixel": [x, y], "size": cmp.size, "term": cmp.A["view"], "unit": UNITS[cmp.A["view"]],
+    out = {"pixel": [x, y], "size": cmp.size, "term": cmp.A["view"], "unit": unit_of(cmp.A["view"]),
            "domain": cmp.domain, "on_surface": bool(cmp.coverage[y, x] > 0),
            "a": pa, "b": pb,
            "value": {"a": va, "b": vb, "difference": [abs(p - q) for p, q in zip(va, vb)]},

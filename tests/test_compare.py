@@ -169,6 +169,11 @@ def test_probe_reads_both_and_the_difference(gl):
         compare.probe(gl, c, SIZE, 0)
 
 
+def test_every_view_has_its_unit():
+    from lecture.params import VIEWS
+    assert set(compare.UNITS) == set(VIEWS)
+
+
 def test_bad_comparisons_name_what_is_wrong():
     with pytest.raises(ParamError, match=r"^b: roughness=2 is out of range: allowed a number from 0 to 1"):
         compare.ab_params({"view": "full"}, {}, {"roughness": 2})
@@ -318,9 +323,15 @@ def test_cli_writes_figure_sidecar_and_raw(tmp_path):
     (["--size", "2048"], "--size 2048 is out of range for compare: allowed 1 to 1024"),
     (["--diff-max", "nan"], "--diff-max nan is out of range: allowed 0 to 100000"),
 ])
-def test_cli_errors_name_the_parameter(tmp_path, args, message):
-    r = run("compare", "full", *args, "--out", str(tmp_path / "x.png"))
-    assert r.returncode == 2 and message in r.stderr, r.stderr
+def test_cli_errors_name_the_parameter(tmp_path, capsys, args, message):
+    """In-process (lecture.cli.main, what the console script calls): exit status 2, the message."""
+    from lecture import cli
+    try:
+        rc = cli.main(["compare", "full", *args, "--out", str(tmp_path / "x.png")])
+    except SystemExit as e:  # argparse's own errors
+        rc = e.code
+    err = capsys.readouterr().err
+    assert rc == 2 and message in err, err
     assert not (tmp_path / "x.png").exists()
 
 
@@ -440,24 +451,24 @@ def test_ab_mode_in_the_browser(tmp_path):
             const n = d.length / 4; return Math.sqrt(s2 / n - (s / n) * (s / n)); })""")
         assert len(std) == 3 and min(std) > 5, std  # A, B and the difference are all there, not blank
         stats = page.inner_text("#your-shader .ab-stats")
-        assert "W/(m²·sr)" in stats and "% of the pixels differ by more than one 8-bit code" in stats
+        assert "W/(m²·sr)" in stats and "% of the pixels differ by more than one 8-bit code" in stats, stats
         assert "LearnOpenGL" in page.inner_text("#your-shader .ab-panel figcaption:nth-of-type(1), #your-shader .ab-panel")
         box = page.locator("#your-shader canvas.ab-d").bounding_box()
         page.mouse.move(box["x"] + box["width"] * 0.55, box["y"] + box["height"] * 0.45)
         page.wait_for_function("document.querySelector('#your-shader .ab-probe table') !== null", timeout=15000)
         head = page.inner_text("#your-shader .ab-probe tr:first-child")
-        assert "A" in head and "B" in head and "|A − B|" in head
+        assert "A" in head and "B" in head and "|A − B|" in head, head
         page.screenshot(path=str(tmp_path / "ab-your-shader.png"))
         seq = int(page.get_attribute("#your-shader .ab-panel", "data-painted"))
         page.click("#your-shader button.ab-preset-b-lecture")
         page.wait_for_function(f"+document.querySelector('#your-shader .ab-panel').dataset.painted > {seq}", timeout=15000)
         page.wait_for_function("document.querySelector('#your-shader .ab-stats').innerText.includes('max 0,')", timeout=15000)
-        assert "0.0% of the pixels" in page.inner_text("#your-shader .ab-stats")
+        assert "0.0% of the pixels" in page.inner_text("#your-shader .ab-stats"), page.inner_text("#your-shader .ab-stats")
         page.goto(url + "/#/ggx", wait_until="domcontentloaded", timeout=120000)
         page.wait_for_function("document.querySelector('#ggx canvas.frame') && document.querySelector('#ggx canvas.frame').dataset.painted", timeout=30000)
         assert page.locator("#ggx .ab-panel").is_hidden()
         page.click("#ggx button.ab-toggle")
         page.wait_for_function(painted, arg="#ggx", timeout=30000)
-        assert "1/sr" in page.inner_text("#ggx .ab-stats")
+        assert "1/sr" in page.inner_text("#ggx .ab-stats"), page.inner_text("#ggx .ab-stats")
         assert "alpha = roughness" in page.inner_text("#ggx .ab-panel")
-        assert problems == []
+        assert problems == [], problems
