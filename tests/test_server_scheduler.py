@@ -163,3 +163,27 @@ def test_websocket_from_another_origin_is_refused(client):
     with TestClient(app) as c2, c2.websocket_connect("/ws", headers={"origin": "http://evil.example"}) as ws:
         ws.send_text("[]")  # accepted: the flag allows that origin
         assert json.loads(ws.receive_text())["type"] == "error"
+
+
+def test_under_load_drafts_are_lighter_and_say_busy_but_resting_frames_are_whole(client):
+    """More queued renders than BUSY_FACTOR per worker: drafts come at BUSY_DRAFT_SIZE with
+    busy: true in the header; a resting (non-draft) frame keeps its size."""
+    n = sched.BUSY_FACTOR * client.app.state.render_pool.workers + 4
+    socks = [client.websocket_connect("/ws") for _ in range(n)]
+    try:
+        for s in socks:
+            s.__enter__()
+        for i, s in enumerate(socks):
+            s.send_text(json.dumps({"type": "frame", "view": DEMO, "seq": 1, "size": 320, "draft": True,
+                                    "params": {"roughness": 0.5 + i / 1000}}))
+        heads = [raw_frame(s)[0] for s in socks]
+        small = [h for h in heads if h["size"] == sched.BUSY_DRAFT_SIZE]
+        assert small and all(h["busy"] for h in small), [(h["size"], h["busy"]) for h in heads]
+        assert all(h["size"] == 320 for h in heads if not h["busy"])
+        for i, s in enumerate(socks):
+            s.send_text(json.dumps({"type": "frame", "view": DEMO, "seq": 2, "size": 320,
+                                    "params": {"roughness": 0.6 + i / 1000}}))
+        assert all(raw_frame(s)[0]["size"] == 320 for s in socks)  # the final state: never shrunk
+    finally:
+        for s in socks:
+            s.__exit__(None, None, None)

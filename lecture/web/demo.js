@@ -212,6 +212,7 @@ export class Demo extends EventTarget {
     this.ctx2d.drawImage(bitmap, 0, 0);
     bitmap.close();
     this.frameHeader = header;
+    this.render.classList.toggle("busy", !!header.busy);  // the server is loaded: drafts are lighter
     this.canvas.dataset.seq = header.seq;
     this.canvas.dataset.view = this.value("view");
     this.scale.draw(header);
