@@ -175,9 +175,9 @@ def test_every_demo_validates():
 
 
 def test_term_slides_show_their_term_and_plot():
-    expect = {"ggx": ("D", "curve_D"), "schlick-ggx": ("G1_l", "curve_G"), "smith": ("G", "curve_G"),
+    expect = {"ggx": ("D", "curve_D"), "schlick-ggx": ("G1_l", "curve_G"), "smith": ("full", "curve_G"),
               "cook-torrance-specular": ("specular", "lobe"),
-              "energy-conservation": ("full", "albedo")}
+              "energy-conservation": ("kd", "albedo")}  # smith: the grey ball; energy: k_d beside F
     for sid, (view, plot) in expect.items():
         d = BY_ID[sid].demo
         assert d.views[0] == view and plot in d.plots, sid
@@ -800,3 +800,42 @@ def test_radiometry_slide_states_what_the_code_does():
     assert "1/\\text{sr}" in s.body and "Nicodemus et al. 1977" in s.notes
     assert s.file > BY_ID["references"].file  # an addition, after the deck's own slides
     assert "(addition)" in s.title and "(addition)" in BY_ID["material-values"].title
+
+
+def test_tonemap_comparison_reads_the_right_way_round():
+    """240: at the demo's defaults ACES + sRGB shows the highlight without clipping and the lit side
+    in the display's middle range; the comparison (no tone map, no encoding) is much darker."""
+    from lecture import display, scene
+    d = BY_ID["tonemap"].demo
+    P = d.defaults()
+    Q = d.validate(d.compare["set"])
+    lo, cov = scene.render_sphere(P, 64)
+    m = cov > 0.99
+    show = lambda R: display.displayValue(lo, 1, 1.0, False, R["exposure"], R["tonemap"], R["encoding"])  # noqa: E731
+    right, wrong = show(P)[m], show(Q)[m]
+    lit = display.luminance(lo[m]) > 0.05 * display.luminance(lo[m]).max()
+    assert right.max() < 0.95, "the tone map rolls the highlight off before it clips"
+    assert 0.2 < np.median(right[lit]) < 0.7, "the lit side in the display's middle range, not washed out"
+    assert np.median(right[lit]) > np.median(wrong[lit]) + 0.1, "without the encoding the ball is too dark"
+
+
+def test_inputs_notes_state_the_textures_values():
+    """070: bricks' linear red 0.35-0.70 with green and blue below 0.25, mortar about 0.5."""
+    from lecture import textures
+    m = textures._material(256)
+    albedo, rough, metal = m["albedo"], m["roughness"], m["metalness"] > 0.5
+    mortar = (rough >= 0.949) & ~metal
+    bricks = ~mortar & ~metal
+    assert 0.35 <= albedo[bricks][:, 0].min() and albedo[bricks][:, 0].max() <= 0.70
+    assert albedo[bricks][:, 1:].max() < 0.25
+    assert abs(albedo[mortar].mean() - 0.5) < 0.05
+    text = _text(BY_ID["inputs"])
+    assert "linear red 0.35-0.70" in text and "green and blue below 0.25" in text and "about 0.5" in text
+
+
+def test_tonemap_notes_clip_example():
+    """240: with no tone map a red highlight (4, 1.2, 0.5) shows as (1, 1, 0.5): yellow."""
+    from lecture import display
+    shown = display.displayValue(np.array([4.0, 1.2, 0.5]), 1, 1.0, False, 0.0, "none", "none")
+    assert np.allclose(shown, [1.0, 1.0, 0.5])
+    assert "(4, 1.2, 0.5), shows as (1, 1, 0.5), yellow" in _text(BY_ID["tonemap"])
