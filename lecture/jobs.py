@@ -80,6 +80,14 @@ def init_heavy_worker():
     init_render_worker()
 
 
+def init_texture_worker():
+    """Textures are numpy only: no GL context, a light start; nice 5 (about a quarter of a live
+    worker's share of a core under contention: the page's texture images still come quickly,
+    a 1024 px set never takes the cores from frames)."""
+    _exit_with_parent()
+    os.nice(5)
+
+
 def init_lobe_worker():
     _exit_with_parent()
     os.environ.setdefault("PYVISTA_OFF_SCREEN", "true")

@@ -89,9 +89,10 @@ def create_app(render_workers: int | None = None, warm: bool = True, classroom=N
     lobe_pool = workers.Pool("lobe", 1, jobs.init_lobe_worker, spares=spares, deadline=LOBE_DEADLINE_S)
     # exports, textures: one worker at a lower priority, started on first use, no spare
     heavy_pool = workers.Pool("heavy", 1, jobs.init_heavy_worker, spares=0, deadline=HEAVY_DEADLINE_S)
+    texture_pool = workers.Pool("texture", 1, jobs.init_texture_worker, spares=0, deadline=HEAVY_DEADLINE_S)
     metrics = Metrics()
     cache_mb = cache_mb if cache_mb is not None else int(os.environ.get("PBR_CACHE_MB", "64"))
-    scheduler = Scheduler({"render": render_pool, "lobe": lobe_pool, "heavy": heavy_pool},
+    scheduler = Scheduler({"render": render_pool, "lobe": lobe_pool, "heavy": heavy_pool, "texture": texture_pool},
                           cache_bytes=cache_mb << 20, metrics=metrics)
     origins = set(allow_origins if allow_origins is not None else
                   filter(None, os.environ.get("PBR_ALLOW_ORIGINS", "").split(",")))
@@ -106,12 +107,17 @@ def create_app(render_workers: int | None = None, warm: bool = True, classroom=N
             await loop.run_in_executor(None, render_pool.warm)
             # the lobe worker starts in the background; the deck is usable at once
             loop.run_in_executor(None, lobe_pool.warm).add_done_callback(_report_warm)
+            # the slides' texture images (256 px, the default size) are made and cached now
+            prefetch = loop.create_task(_http_job(scheduler, _texture_job(TEXTURE_SIZE)))
+            prefetch.add_done_callback(_report_warm)
         event("started", render_workers=n, spares=spares, cache_mb=cache_mb, pid=os.getpid())
         yield
+        if warm:
+            prefetch.cancel()
         scheduler.cancel_all()
         for s in list(sessions):
             s.close()
-        for pool in (render_pool, lobe_pool, heavy_pool):
+        for pool in (render_pool, lobe_pool, heavy_pool, texture_pool):
             pool.shutdown()
         event("stopped", pid=os.getpid())
 
@@ -143,15 +149,14 @@ def create_app(render_workers: int | None = None, warm: bool = True, classroom=N
         return Response(status_code=204)
 
     @app.get("/api/texture/{name}.png")
-    async def texture(name: str, size: int = 256):
+    async def texture(name: str, size: int = TEXTURE_SIZE):
         """The procedural brick wall's maps (albedo, roughness, metalness, normal, height): all
-        five of a size made at once in the heavy worker, kept in the byte-bounded cache."""
+        five of a size made at once in the texture worker (numpy, nice 5), kept in the byte-bounded cache."""
         if name not in jobs.TEXTURES:
             raise HTTPException(404, f"unknown texture {name[:40]!r}: allowed {', '.join(jobs.TEXTURES)}")
         if not 16 <= size <= 1024:
             raise HTTPException(400, f"size={size} is not allowed: from 16 to 1024")
-        maps = await _http_job(scheduler, Job(("textures",), ("textures", size), "heavy", jobs.job_textures,
-                                              (size,), kind="texture"))
+        maps = await _http_job(scheduler, _texture_job(size))
         return Response(maps[name], media_type="image/png")
 
     @app.get("/healthz")
@@ -160,7 +165,7 @@ def create_app(render_workers: int | None = None, warm: bool = True, classroom=N
                 "lobe_restarts": lobe_pool.restarts, "clients": len(sessions),
                 "warm": render_pool.warmed() and lobe_pool.warmed(),
                 "workers": {p.name: [w.pid() for w in list(p.active) if w.ready()]
-                            for p in (render_pool, lobe_pool, heavy_pool)}}
+                            for p in (render_pool, lobe_pool, heavy_pool, texture_pool)}}
 
     @app.get("/metrics")
     async def metrics_route():
@@ -238,6 +243,13 @@ HEAVY_DEADLINE_S = 300.0
 MAX_DIGITS = 20          # a JSON number longer than this is refused before it is converted
 MAX_DEPTH = 16           # JSON nesting
 RATE, BURST = 400.0, 400.0  # messages per second per socket (token bucket); more are coalesced
+
+
+TEXTURE_SIZE = 256  # /api/texture/NAME.png's default size (the slides' images)
+
+
+def _texture_job(size: int) -> Job:
+    return Job(("textures",), ("textures", size), "texture", jobs.job_textures, (size,), kind="texture")
 
 
 def _report_warm(fut):

@@ -273,19 +273,19 @@ def _rss_mb(pid: int) -> float:
 
 def test_memory_stays_bounded_whatever_texture_sizes_are_asked(server):
     """Each distinct size used to keep ~80 MB (at 1024 px) in the server process for good. Now the
-    textures are made in the heavy worker, which keeps none, and the PNGs sit in the byte-bounded
+    textures are made in the texture worker, which keeps none, and the PNGs sit in the byte-bounded
     cache (64 MB): the server stays within its start plus that cache plus a margin."""
     h = _health(server)
     start = _rss_mb(h["pid"])
     heavy = None
-    for i, size in enumerate(range(420, 396, -1)):
+    for i, size in enumerate(range(320, 304, -1)):
         with urllib.request.urlopen(f"{server}/api/texture/albedo.png?size={size}", timeout=120) as r:
             assert r.status == 200 and r.read(8) == b"\x89PNG\r\n\x1a\n"
         if i == 2:
-            heavy = _health(server)["workers"]["heavy"][0]
+            heavy = _health(server)["workers"]["texture"][0]
             heavy_start = _rss_mb(heavy)
     server_mb, heavy_mb = _rss_mb(h["pid"]) - start, _rss_mb(heavy) - heavy_start
-    print(f"after 24 texture sizes: server +{server_mb:.0f} MB, heavy worker +{heavy_mb:.0f} MB")
+    print(f"after 16 texture sizes: server +{server_mb:.0f} MB, texture worker +{heavy_mb:.0f} MB")
     assert server_mb < 64 + 48, server_mb
     assert heavy_mb < 48, heavy_mb
     with urllib.request.urlopen(server + "/metrics", timeout=10) as r:

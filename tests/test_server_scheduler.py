@@ -127,6 +127,10 @@ def test_one_socket_holds_at_most_a_few_requests_and_is_told_so(client):
 
 
 def test_http_head_docs_and_metrics(client):
+    with client.websocket_connect("/ws") as ws:
+        for i in range(3):
+            ws.send_text(json.dumps({"view": DEMO, "seq": i, "size": 64, "params": {"roughness": 0.11 + i / 100}}))
+            raw_frame(ws)
     for path in ("/", "/api/deck", "/healthz", f"/api/still/{DEMO}.jpg?size=64", "/static/deck.css"):
         g, h = client.get(path), client.head(path)
         assert h.status_code == g.status_code == 200, path
