@@ -14,14 +14,14 @@
   once: a request for a key already being rendered waits for that render, and every waiter is
   sent the same bytes. Results are kept in a byte-bounded LRU cache (:class:`ByteLRU`) that
   serves revisited states to anyone.
-- Under load (more queued renders than ``BUSY_FACTOR`` per worker) drafts (frames sent while a
-  slider moves) are rendered smaller and every frame's header says ``busy: true``; the resting
-  frame of the final state is never shrunk nor dropped.
+- Under load (more queued frames than ``BUSY_FACTOR`` per worker) drafts (frames sent while a
+  slider moves) are rendered smaller, each page's plots are updated at most every
+  ``PLOT_BUSY_S``, and every frame's header says ``busy: true``; the resting frame of the final
+  state is never shrunk nor dropped, and the newest plot request is served once its turn comes.
 """
 from __future__ import annotations
 
 import asyncio
-import json
 import time
 from collections import OrderedDict
 from dataclasses import dataclass, field
@@ -32,6 +32,7 @@ PLOT_DEFER_S = 0.15     # a plot waits for its page's frames at most this long
 BUSY_FACTOR = 2         # queued renders per worker above which the server counts as busy
 BUSY_DRAFT_SIZE = 192   # a draft frame's size while busy (the page asks 320 while dragging)
 ACTIVE_S = 2.0          # a connection that asked within this is active (for the fair share)
+PLOT_BUSY_S = 0.25      # while busy, a page's plot of one kind is updated at most this often
 
 
 class ByteLRU:
@@ -107,6 +108,7 @@ class Client:
         self.running: dict[str, int] = {}  # pool -> jobs of this client dispatched there
         self.waiting = 0                   # jobs attached to another's identical render
         self.frames_running = 0
+        self.last_started: dict[tuple, float] = {}  # slot -> when its last job started
         self.last_request = 0.0
         self.closed = False
 
@@ -133,6 +135,7 @@ class Scheduler:
         self.rendered = 0   # jobs run in a worker
         self.shared = 0     # requests answered by another's render in flight
         self.tasks: set[asyncio.Task] = set()
+        self._later: set[str] = set()
 
     # -- connections -------------------------------------------------------------------------------
     def add(self, client: Client):
@@ -162,17 +165,18 @@ class Scheduler:
         client.pending[job.slot] = job
         self._pump(job.pool)
 
-    def backlog(self, pool: str = "render") -> int:
-        return sum(1 for c in self.clients for j in c.pending.values() if j.pool == pool)
+    def backlog(self, pool: str = "render", kind: str | None = None) -> int:
+        return sum(1 for c in self.clients for j in c.pending.values()
+                   if j.pool == pool and (kind is None or j.kind == kind))
 
     def busy(self) -> bool:
-        return self.backlog("render") > BUSY_FACTOR * self.pools["render"].workers
+        return self.backlog("render", "frame") > BUSY_FACTOR * self.pools["render"].workers
 
     def _active(self) -> int:
         now = time.monotonic()
         return sum(1 for c in self.clients if now - c.last_request < ACTIVE_S)
 
-    def _next_job(self, c: Client, pool: str, cap: int, now: float) -> Job | None:
+    def _next_job(self, c: Client, pool: str, cap: int, now: float, busy: bool) -> Job | None:
         if c.running.get(pool, 0) >= cap:
             return None
         plot = None
@@ -181,6 +185,9 @@ class Scheduler:
                 continue
             if job.kind in ("frame", "probe"):
                 return job
+            if busy and job.kind == "plot" and now - c.last_started.get(job.slot, 0.0) < PLOT_BUSY_S:
+                self._pump_later(pool, PLOT_BUSY_S)  # plots less often while busy
+                continue
             if plot is None:
                 plot = job
         if plot is not None and plot.kind == "plot" and c.frames_running and now - plot.t < PLOT_DEFER_S:
@@ -193,15 +200,17 @@ class Scheduler:
         now = time.monotonic()
         workers = self.pools[pool].workers
         cap = workers if self._active() <= 1 else max(1, workers - 1)
+        busy = pool == "render" and self.busy()
         while self.free[pool] > 0 and self.clients:
             n = len(self.clients)
             start = self.rr[pool] % n
             for i in range(n):
                 c = self.clients[(start + i) % n]
-                job = self._next_job(c, pool, cap, now)
+                job = self._next_job(c, pool, cap, now, busy)
                 if job is not None:
                     self.rr[pool] = (start + i + 1) % n
                     del c.pending[job.slot]
+                    c.last_started[job.slot] = now
                     self._start(c, job)
                     break
             else:
@@ -264,6 +273,14 @@ class Scheduler:
                         pass
             for pool in self.pools:
                 self._pump(pool)
+
+    def _pump_later(self, pool: str, delay: float):
+        if pool not in self._later:
+            def run():
+                self._later.discard(pool)
+                self._pump(pool)
+            self._later.add(pool)
+            asyncio.get_running_loop().call_later(delay, run)
 
     def _count(self, name: str):
         if self.metrics is not None:
