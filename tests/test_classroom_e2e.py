@@ -335,7 +335,9 @@ def test_phone_follower_portrait_and_landscape(room):
     # turned: the slide itself
     phone.set_viewport_size({"width": 844, "height": 390})
     phone.wait_for_function("!document.documentElement.classList.contains('pbr-phone')")
-    phone.wait_for_timeout(300)
+    phone.wait_for_timeout(100)
+    wait_frame_after(phone)
+    phone.wait_for_timeout(500)  # the plots, redrawn for their new size
     assert phone.evaluate("getComputedStyle(document.querySelector('.reveal')).display") != "none"
     assert phone.evaluate(f"document.getElementById('{DEMO}').querySelector('.demo-host canvas.frame') !== null")
     phone.screenshot(path=str(ART / "classroom-phone-landscape.png"))

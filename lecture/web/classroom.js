@@ -364,7 +364,8 @@ class Classroom {
     this.valuesEl = null;
     const d = this.phoneSlide && this.deck.demos.get(this.phoneSlide.id);
     this.phoneSlide = null;
-    if (d) { d.sizeKey = null; d.update(); }
+    // after reveal.js has laid the slide out again: frames and plots for its sizes
+    if (d) requestAnimationFrame(() => { d.sizeKey = null; d.update(); });
   }
   showValues() {
     // the lecturer's current values on this slide's demo, beside the follower's own controls
