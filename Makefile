@@ -10,11 +10,11 @@ CLUSTER_DIR ?= build/cluster
 
 # Debian packages the project needs: Mesa's EGL/GL (headless rendering) and chromium (tests).
 SYSTEM_LIBS := libegl1 libegl-mesa0 libgl1-mesa-dri libgles2 libglib2.0-0 libxrender1 libxext6 libx11-6 libgomp1
-SYSTEM_TEST := chromium fonts-dejavu-core
+SYSTEM_TEST := chromium fonts-dejavu-core poppler-utils
 # several servers on one machine (make cluster and its test): Redis and nginx from Debian
 SYSTEM_CLUSTER := redis-server nginx
 
-.PHONY: setup system system-test system-cluster serve classroom cluster dist test bench figures lint clean
+.PHONY: setup system system-test system-cluster serve classroom cluster dist test bench figures static handout lint clean
 
 setup: system $(VENV)/.installed node_modules/.installed
 
@@ -70,6 +70,12 @@ bench: setup system-test
 
 figures: setup
 	$(VENV)/bin/pbr-lecture figures --out build/figures
+
+static: setup
+	$(VENV)/bin/pbr-lecture static --out build/static
+
+handout: setup system-test
+	$(VENV)/bin/pbr-lecture handout --out build/handout.pdf
 
 lint: setup
 	$(PY) -m compileall -q lecture tests

@@ -42,7 +42,7 @@ def _vendor_dir(pkg: str) -> Path:
     return d if d.is_dir() or not (VENDORED / pkg).is_dir() else VENDORED / pkg
 MAX_MESSAGE = 16 * 1024
 MIN_SIZE, MAX_SIZE, MAX_EXPORT = 32, 1024, 4096
-MESSAGE_TYPES = ("frame", "probe", "plot", "lobe")
+MESSAGE_TYPES = ("frame", "probe", "plot", "lobe", "ab", "ab_probe")  # ab: lecture.compare
 FRAME_QUALITY, DRAFT_QUALITY = 90, 75  # JPEG quality of a frame at rest and while a slider moves
 
 
@@ -455,6 +455,12 @@ class Session(Client):
                 self.metrics.frame_sent()
         elif info["type"] == "probe":
             self._post(job.slot, False, json.dumps({**base, **result}))
+        elif info["type"] == "ab":  # lecture.compare.job_ab: three JPEGs, their lengths in the header
+            meta, data = result
+            h = json.dumps({**base, **meta, "slot": "ab", "busy": busy}).encode()
+            self._post(job.slot, True, (struct.pack("<I", len(h)) + h, data))
+        elif info["type"] == "ab_probe":
+            self._post(job.slot, False, json.dumps({**base, **result, "slot": "ab"}))
         elif info["type"] == "plot":
             head = json.dumps({**base, "plot": info["plot"]})
             self._post(job.slot, False, head[:-1] + ', "data": ' + result + "}")
@@ -555,6 +561,19 @@ class Session(Client):
                            jobs.job_frame, (P, size, "jpeg", quality), kind="frame", draft=draft, info=info,
                            shrink=lambda j: frame_job(min(size, BUSY_DRAFT_SIZE)))
             return frame_job(size)
+        if kind in ("ab", "ab_probe"):  # the A/B mode (lecture.compare): {params, a, b}, checked by the demo
+            from . import compare
+            A, B = compare.parse_ab(msg, demo)
+            size = _int(msg, "size", MIN_SIZE, compare.MAX_SIZE, 320)
+            info["slot"] = "ab"
+            ka, kb = params_key(A), params_key(B)
+            if kind == "ab":
+                quality = DRAFT_QUALITY if msg.get("draft") is True else FRAME_QUALITY
+                return Job(("ab", info["view"]), ("ab", ka, kb, size, quality), "render", compare.job_ab,
+                           (A, B, size, quality), kind="frame", draft=msg.get("draft") is True, info=info)
+            x, y = _int(msg, "x", 0, size - 1), _int(msg, "y", 0, size - 1)
+            return Job(("ab_probe", info["view"]), ("ab_probe", ka, kb, size, x, y), "render",
+                       compare.job_ab_probe, (A, B, size, x, y), kind="probe", info=info)
         if kind == "probe":
             size = _int(msg, "size", MIN_SIZE, MAX_SIZE, 512)
             x, y = _int(msg, "x", 0, size - 1), _int(msg, "y", 0, size - 1)
