@@ -62,6 +62,19 @@ def _int_in(flag: str, lo: int, hi: int):
 _size = _int_in("--size", 1, 4096)
 
 
+def _float_in(flag: str, lo: float, hi: float):
+    """An argparse type: a finite number from lo to hi, the error naming the flag and the range."""
+    def parse(s: str) -> float:
+        try:
+            x = float(s)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{flag} {s!r} is not a number: allowed {lo:g} to {hi:g}")
+        if not (lo <= x <= hi):  # also NaN
+            raise argparse.ArgumentTypeError(f"{flag} {s} is out of range: allowed {lo:g} to {hi:g}")
+        return x
+    return parse
+
+
 def _at(s: str) -> tuple[int, int]:
     try:
         x, y = (int(v) for v in s.split(","))
@@ -113,6 +126,44 @@ def _jsonable(P):
     return {k: (list(v) if isinstance(v, tuple) else v) for k, v in P.items()}
 
 
+def cmd_compare(args):
+    """A and B of the same state, and their difference: one labelled PNG, a JSON sidecar."""
+    from . import compare
+    from .export import save_png
+    from .figures import png_bytes
+    base = {**_files(args), "view": args.term}
+    a, b = parse_sets(args.a or [], "--a"), parse_sets(args.b or [], "--b")
+    try:
+        A, B = compare.ab_params(base, a, b)
+    except ParamError as e:
+        raise ParamError(f"--{e}") from None
+    if args.size > compare.MAX_SIZE:
+        raise ValueError(f"--size {args.size} is out of range for compare: allowed 1 to {compare.MAX_SIZE}")
+    r = _renderer(args)
+    cmp = compare.compare(r, A, B, args.size, args.diff_max, args.diff_log)
+    img, layout = compare.figure(cmp, args.a_label or "", args.b_label or "", args.title or "")
+    out = Path(args.out)
+    out.write_bytes(png_bytes(img))
+    from . import __version__, gl
+    import shlex
+    side = {"command": shlex.join(["pbr-lecture", *args.argv]),
+            "version": __version__, "gl_renderer": gl.describe(r.ctx)["GL_RENDERER"],
+            "image": out.name, "image_size": [int(img.shape[1]), int(img.shape[0])], "layout": layout,
+            **compare.sidecar(cmp, args.a_label or "", args.b_label or "")}
+    sidecar = out.with_suffix(".json")
+    sidecar.write_text(json.dumps(side, indent=2) + "\n")
+    st = cmp.stats
+    print(f"wrote {out} and {sidecar}: |A - B| max {st['max']:.4g}, mean {st['mean']:.4g} {st['unit']}; "
+          f"{100 * st['share_over_one_code']:.1f}% of pixels over one 8-bit code")
+    if args.raw:
+        import numpy as np
+        np.savez_compressed(args.raw, a=cmp.a_linear, b=cmp.b_linear, coverage=cmp.coverage,
+                            difference=cmp.difference.astype("f4"), a_display=cmp.a_display,
+                            b_display=cmp.b_display)
+        print(f"wrote {args.raw} (a, b: float32 H x W x 3 linear values; coverage; difference in "
+              f"{st['unit']}; a_display, b_display: uint8)")
+
+
 def cmd_params(args):
     from .params import PARAMS
     for p in PARAMS.values():
@@ -154,6 +205,31 @@ def cmd_figures(args):
     print(f"wrote {len(results)} figures ({n} files) under {out} in {time.perf_counter() - t0:.1f} s")
 
 
+def cmd_static(args):
+    from .slides import SlideError
+    from .static import StaticError, build
+    try:
+        r = build(args.out, args.only, args.steps, args.jobs)
+    except (StaticError, SlideError) as e:
+        for line in str(e).splitlines():
+            print(f"pbr-lecture: error: {line}", file=sys.stderr)
+        return 2
+    print(f"wrote a static copy of the lecture to {args.out}: {r['demos']} demos, {r['states']} precomputed "
+          f"states, {r['files']} files, {r['bytes'] / 1e6:.1f} MB, in {r['seconds']:.1f} s; "
+          f"open {Path(args.out) / 'index.html'} in a browser (no server needed)")
+
+
+def cmd_handout(args):
+    from .handout import HandoutError, build
+    try:
+        r = build(args.out, args.notes, args.fragments, args.url, args.only)
+    except HandoutError as e:
+        print(f"pbr-lecture: error: {e}", file=sys.stderr)
+        return 1
+    print(f"wrote {args.out}: {r['pages']} pages for {r['slides']} slides ({r['demos']} demos as stills), "
+          f"{r['bytes'] / 1e6:.1f} MB, in {r['seconds']:.1f} s")
+
+
 def cmd_serve(args):
     import os
     from .server import serve
@@ -178,6 +254,22 @@ def main(argv=None):
     _common(p)
     p.add_argument("--at", type=_at, required=True, metavar="X,Y", help="column, row from the top left")
     p.set_defaults(fn=cmd_probe)
+    p = sub.add_parser("compare", help="A and B of the same state and their difference, as one labelled PNG "
+                                       "with a JSON sidecar of the difference statistics")
+    _common(p)
+    p.add_argument("--a", action="append", metavar="NAME=VALUE",
+                   help="a parameter of side A (repeatable); preset=lecture or preset=learnopengl sets a "
+                        "whole convention preset")
+    p.add_argument("--b", action="append", metavar="NAME=VALUE", help="a parameter of side B (repeatable)")
+    p.add_argument("--a-label", help="label of side A (default: what differs)")
+    p.add_argument("--b-label", help="label of side B (default: what differs)")
+    p.add_argument("--title", help="a title above the figure")
+    p.add_argument("--diff-max", type=_float_in("--diff-max", 0.0, 1e5), default=0.0, metavar="X",
+                   help="top of the difference's scale, 0 to 1e5 (default 0: the largest difference, rounded up)")
+    p.add_argument("--diff-log", action="store_true", help="the difference on a log10 scale (three decades)")
+    p.add_argument("--out", required=True, help="output PNG (the sidecar is the same name with .json)")
+    p.add_argument("--raw", help="also write A, B and the difference as floats to this .npz")
+    p.set_defaults(fn=cmd_compare, argv=None)
     p = sub.add_parser("params", help="list the parameters, their ranges and defaults")
     p.set_defaults(fn=cmd_params)
     p = sub.add_parser("lut", help="write the split-sum BRDF table (Karis 2013) as a .npy")
@@ -193,6 +285,21 @@ def main(argv=None):
     p.add_argument("--slides", help="the slides folder (default: the deck's slides/)")
     p.add_argument("--jobs", type=int, default=None, help="worker processes (default: the number of cores)")
     p.set_defaults(fn=cmd_figures)
+    p = sub.add_parser("static", help="write a static copy of the lecture (no server: file:// or any static host)")
+    p.add_argument("--out", default="build/static", help="output folder (default build/static; replaced)")
+    p.add_argument("--only", action="append", metavar="SLIDE_ID", help="only this slide's demo (repeatable)")
+    p.add_argument("--steps", type=_int_in("--steps", 2, 101), default=33,
+                   help="values per slider, min to max (default 33)")
+    p.add_argument("--jobs", type=_int_in("--jobs", 1, 16), default=None,
+                   help="render processes (default: the number of cores)")
+    p.set_defaults(fn=cmd_static)
+    p = sub.add_parser("handout", help="print the lecture to a PDF, one page per slide, demos as stills")
+    p.add_argument("--out", default="build/handout.pdf", help="output PDF (default build/handout.pdf)")
+    p.add_argument("--notes", action="store_true", help="the speaker notes under each slide")
+    p.add_argument("--fragments", action="store_true", help="a page for each fragment state of a slide")
+    p.add_argument("--url", help="print from this running server (default: start one, as make serve does)")
+    p.add_argument("--only", action="append", metavar="SLIDE_ID", help="only this slide (repeatable)")
+    p.set_defaults(fn=cmd_handout)
     p = sub.add_parser("serve", help="serve the lecture")
     p.add_argument("--host", default="127.0.0.1")
     p.add_argument("--port", type=int, default=8000)
@@ -206,6 +313,8 @@ def main(argv=None):
                         "link; the audience follows the presenter's slides and demos live")
     p.set_defaults(fn=cmd_serve)
     args = ap.parse_args(argv)
+    if hasattr(args, "argv"):
+        args.argv = list(sys.argv[1:] if argv is None else argv)
     try:
         rc = args.fn(args)
     except ParamError as e:
