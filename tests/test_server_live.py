@@ -264,6 +264,36 @@ def test_a_hung_render_worker_is_noticed_by_its_deadline_and_replaced(server):
 
 
 
+
+def test_a_killed_lobe_worker_is_replaced_by_its_spare(server):
+    async def lobe(seq, roughness):
+        async with websockets.connect(ws_url(server), max_size=None) as ws:
+            t0 = time.perf_counter()
+            await ws.send(json.dumps({"type": "lobe", "view": DEMO, "seq": seq, "params": {"roughness": roughness},
+                                      "options": {"size": 128}}))
+            h = await _frame_or_lobe(ws)
+            return h, (time.perf_counter() - t0) * 1e3
+    asyncio.run(lobe(1, 0.41))  # the lobe worker is warm
+    before = _health(server)
+    victim = before["workers"]["lobe"][0]
+    os.kill(victim, signal.SIGKILL)
+    time.sleep(0.05)
+    h, ms = asyncio.run(lobe(2, 0.43))
+    after = _health(server)
+    print(f"a lobe after its worker was killed: {ms:.0f} ms")
+    assert h["seq"] == 2 and h["pick"]
+    assert after["lobe_restarts"] == before["lobe_restarts"] + 1 and victim not in after["workers"]["lobe"]
+
+
+async def _frame_or_lobe(ws, timeout=30.0):
+    while True:
+        m = await asyncio.wait_for(ws.recv(), timeout)
+        if isinstance(m, bytes):
+            n = struct.unpack("<I", m[:4])[0]
+            return json.loads(m[4:4 + n])
+        msg = json.loads(m)
+        assert msg["type"] != "error", msg
+
 def _rss_mb(pid: int) -> float:
     for line in open(f"/proc/{pid}/status"):
         if line.startswith("VmRSS:"):
