@@ -36,7 +36,6 @@ class Classroom {
 
   bind() {
     document.documentElement.classList.add("classroom");
-    this.link();
     this.buildBar();
     this.joinBox();
     for (const d of this.deck.demos.values()) this.watchDemo(d);
@@ -61,7 +60,6 @@ class Classroom {
   }
 
   // ---- the socket --------------------------------------------------------------------------------
-  link() { }
   connect() {
     const ws = new WebSocket(`${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/classroom/ws`);
     this.ws = ws;
@@ -366,7 +364,8 @@ class Classroom {
     this.valuesEl = null;
     const d = this.phoneSlide && this.deck.demos.get(this.phoneSlide.id);
     this.phoneSlide = null;
-    if (d) { d.sizeKey = null; d.update(); }
+    // after reveal.js has laid the slide out again: frames and plots for its sizes
+    if (d) requestAnimationFrame(() => { d.sizeKey = null; d.update(); });
   }
   showValues() {
     // the lecturer's current values on this slide's demo, beside the follower's own controls
