@@ -289,13 +289,14 @@ def _bundle(out_js: Path) -> None:
 _MODULE = re.compile(r'<script[^>]*type="module"[^>]*src="/static/main\.js"[^>]*></script>')
 
 
-def static_page(page: str, stills: dict[str, str], demo_ids: list[str], steps: int = STEPS) -> str:
+def static_page(page: str, stills: dict[str, str], demo_ids: list[str], steps: int = STEPS,
+                included: list[str] | None = None) -> str:
     """The server's page made static: no boot socket, paths relative, the title's stills as
     files, the modules bundled, and the flag that makes deck.js use the precomputed source."""
     page = re.sub(r"<script>window\.__pbrDemoIds = .*?</script>",
                   lambda m: "<script>window.__pbrDemoIds = " + json.dumps(demo_ids) + ";\n"
                   "window.__pbrStatic = " + json.dumps({"version": __version__, "steps": steps,
-                                                        "data": "data/"}) + ";\n"
+                                                        "data": "data/", "demos": included or demo_ids}) + ";\n"
                   'window.__pbrAssetBase = "";</script>',
                   page, count=1, flags=re.S)
     page = _STILL.sub(lambda m: f'src="{stills[m.group(0)]}"', page)
@@ -479,7 +480,7 @@ def build(out: Path | str, only: list[str] | None = None, steps: int = STEPS, jo
         (out / "data" / f"{s.id}.js").write_bytes(_data_js(s.id, obj))
         n_states += len(states)
     demo_ids = [s.id for s in deck if s.demo is not None]
-    (out / "index.html").write_text(static_page(page, still_files, demo_ids, steps), encoding="utf-8")
+    (out / "index.html").write_text(static_page(page, still_files, demo_ids, steps, [s.id for s in demos]), encoding="utf-8")
     _copy_vendor(out, page)
     _copy_web(out)
     files = sorted(f for f in out.rglob("*") if f.is_file())

@@ -47,6 +47,9 @@ export class StaticTransport extends EventTarget {
     if (!this.ready[view]) {
       this.ready[view] = new Promise((resolve, reject) => {
         if (this.store[view]) return resolve(this.prepare(view));
+        if (this.config.demos && !this.config.demos.includes(view)) {
+          return reject(new Error(`${view} is not in this copy (built with --only): no precomputed frames`));
+        }
         const s = document.createElement("script");
         s.src = `${this.base}${encodeURIComponent(view)}.js`;
         s.onload = () => (this.store[view] ? resolve(this.prepare(view)) : reject(new Error(`${s.src} holds no data for ${view}`)));
