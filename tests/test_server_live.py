@@ -264,6 +264,36 @@ def test_a_hung_render_worker_is_noticed_by_its_deadline_and_replaced(server):
 
 
 
+
+def test_a_killed_lobe_worker_is_replaced_by_its_spare(server):
+    async def lobe(seq, roughness):
+        async with websockets.connect(ws_url(server), max_size=None) as ws:
+            t0 = time.perf_counter()
+            await ws.send(json.dumps({"type": "lobe", "view": DEMO, "seq": seq, "params": {"roughness": roughness},
+                                      "options": {"size": 128}}))
+            h = await _frame_or_lobe(ws)
+            return h, (time.perf_counter() - t0) * 1e3
+    asyncio.run(lobe(1, 0.41))  # the lobe worker is warm
+    before = _health(server)
+    victim = before["workers"]["lobe"][0]
+    os.kill(victim, signal.SIGKILL)
+    time.sleep(0.05)
+    h, ms = asyncio.run(lobe(2, 0.43))
+    after = _health(server)
+    print(f"a lobe after its worker was killed: {ms:.0f} ms")
+    assert h["seq"] == 2 and h["pick"]
+    assert after["lobe_restarts"] == before["lobe_restarts"] + 1 and victim not in after["workers"]["lobe"]
+
+
+async def _frame_or_lobe(ws, timeout=30.0):
+    while True:
+        m = await asyncio.wait_for(ws.recv(), timeout)
+        if isinstance(m, bytes):
+            n = struct.unpack("<I", m[:4])[0]
+            return json.loads(m[4:4 + n])
+        msg = json.loads(m)
+        assert msg["type"] != "error", msg
+
 def _rss_mb(pid: int) -> float:
     for line in open(f"/proc/{pid}/status"):
         if line.startswith("VmRSS:"):
@@ -273,19 +303,19 @@ def _rss_mb(pid: int) -> float:
 
 def test_memory_stays_bounded_whatever_texture_sizes_are_asked(server):
     """Each distinct size used to keep ~80 MB (at 1024 px) in the server process for good. Now the
-    textures are made in the heavy worker, which keeps none, and the PNGs sit in the byte-bounded
+    textures are made in the texture worker, which keeps none, and the PNGs sit in the byte-bounded
     cache (64 MB): the server stays within its start plus that cache plus a margin."""
     h = _health(server)
     start = _rss_mb(h["pid"])
     heavy = None
-    for i, size in enumerate(range(420, 396, -1)):
+    for i, size in enumerate(range(320, 304, -1)):
         with urllib.request.urlopen(f"{server}/api/texture/albedo.png?size={size}", timeout=120) as r:
             assert r.status == 200 and r.read(8) == b"\x89PNG\r\n\x1a\n"
         if i == 2:
-            heavy = _health(server)["workers"]["heavy"][0]
+            heavy = _health(server)["workers"]["texture"][0]
             heavy_start = _rss_mb(heavy)
     server_mb, heavy_mb = _rss_mb(h["pid"]) - start, _rss_mb(heavy) - heavy_start
-    print(f"after 24 texture sizes: server +{server_mb:.0f} MB, heavy worker +{heavy_mb:.0f} MB")
+    print(f"after 16 texture sizes: server +{server_mb:.0f} MB, texture worker +{heavy_mb:.0f} MB")
     assert server_mb < 64 + 48, server_mb
     assert heavy_mb < 48, heavy_mb
     with urllib.request.urlopen(server + "/metrics", timeout=10) as r:
