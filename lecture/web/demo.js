@@ -85,6 +85,7 @@ export class Demo extends EventTarget {
   }
   addPane(pane, where = "render") {
     this.panes[pane.slot] = pane;
+
     if (where === "plots") this.plots.el.prepend(pane.el);
     else this.render.insertBefore(pane.el, this.scale.el);
     return pane;

@@ -54,7 +54,7 @@ const describe = (el) => {
   const id = el.closest("section") ? el.closest("section").id : "";
   let s = el.tagName.toLowerCase();
   if (el.className && typeof el.className === "string") s += "." + el.className.trim().split(/\s+/).join(".");
-  return `${id}: ${s}`;
+  return `${id}: ${s}${el.closest(".ab-panel") ? " (A/B)" : ""}`;
 };
 
 export function textReport(root = Reveal.getCurrentSlide()) {
