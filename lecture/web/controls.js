@@ -21,6 +21,7 @@ export class Controls {
         title: extra ? "solo this term" : "" }, TERM_LABEL[v] || v);
       this.viewButtons[v] = b; buttons.append(b);
     });
+    this.shown = {};  // what the controls show, by name (sync writes only what changed)
     this.sliders = h("div", { class: "sliders" });
     this.inputs = {};
     for (const p of decl.params) this.sliders.append(this.control(p));
@@ -64,16 +65,22 @@ export class Controls {
     row.append(h("div", { class: "help" }, p.help));
     // after a drag, give the keyboard back to the deck (arrows move slides again)
     for (const el of [].concat(input)) el.addEventListener("pointerup", () => setTimeout(() => el.blur(), 0));
+    // a slider let go (pointer up, or a key step): the resting frame is asked for at once
+    if (p.kind === "float" || p.kind === "color") for (const el of [].concat(input)) el.addEventListener("change", () => demo.rest());
     this.inputs[p.name] = { p, input, out };
     return row;
   }
 
-  // a slider's own move updates only its readout (60 times a second); the rest when needed
+  // a slider's own move updates only its readout (60 times a second); the rest when needed. Only
+  // what changed is written: an unchanged readout written again still costs the page a layout.
   sync(only) {
     const demo = this.demo;
     const which = only && this.inputs[only] ? [this.inputs[only]] : Object.values(this.inputs);
     for (const { p, input, out } of which) {
       const v = demo.value(p.name);
+      const key = JSON.stringify(v);
+      if (this.shown[p.name] === key) continue;
+      this.shown[p.name] = key;
       if (p.kind === "float") { input.value = v; out.textContent = fmt(v); }
       else if (p.kind === "color") { input.forEach((s, i) => (s.value = v[i])); out.textContent = v.map((x) => x.toFixed(2)).join(", ");
         out.style.borderLeft = `1.2em solid rgb(${v.map((x) => Math.round(255 * Math.pow(x, 1 / 2.2))).join(",")})`; }
@@ -82,6 +89,8 @@ export class Controls {
     }
     if (only && only !== "view" && only !== "log_scale") return;
     const view = demo.value("view");
+    if (this.shown.view === view && this.shown.log === !!demo.value("log_scale")) return;
+    this.shown.view = view; this.shown.log = !!demo.value("log_scale");
     for (const [v, b] of Object.entries(this.viewButtons)) b.classList.toggle("active", v === view);
     demo.scale.sync(demo.value("log_scale"));
   }

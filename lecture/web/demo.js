@@ -120,11 +120,20 @@ export class Demo extends EventTarget {
   // a user's change of one value
   set(name, value) {
     this.params[name] = value;
-    this.touch();
+    this.touch(name);
     this.changed(name, value);
   }
+  // the user let go of a slider: the state is at rest now, not DRAG_MS later
+  rest() {
+    this.restAt = performance.now();
+    clearTimeout(this.refineTimer);
+    this.requestFrame();
+    for (const kind of this.plots.kinds()) if (kind === "lobe") this.plots.request(kind);
+  }
+  // a slider is moving: an input in the last DRAG_MS, and not let go since
+  moving() { return performance.now() - (this.lastInput || -1e9) < DRAG_MS && !(this.restAt >= this.lastInput); }
   // a new state to show: timed, written to the URL, rendered
-  touch() {
+  touch(only) {
     this.version++;
     const t = performance.now(), stats = this.stats;
     this.lastInput = t;
@@ -132,7 +141,7 @@ export class Demo extends EventTarget {
     stats.inputs = stats.inputs || [];
     if (stats.inputs.length < 5000) stats.inputs.push({ t, v: this.version, demo: this.id });
     if (this.pendingInputs.length > 1000) this.pendingInputs.splice(0, 500);
-    this.syncControls();
+    this.syncControls(only);
     this.deck.url.schedule();  // browsers throttle history updates at slider rates
     this.update();
   }
@@ -176,7 +185,7 @@ export class Demo extends EventTarget {
     // while a slider moves, frames come at a lower resolution (less to render, send and
     // decode); once it rests, the full-resolution frame of the final state follows
     const full = this.frameSize();
-    const moving = performance.now() - (this.lastInput || -1e9) < DRAG_MS;
+    const moving = this.moving();
     const size = moving ? Math.min(full, DRAG_SIZE) : full;
     clearTimeout(this.refineTimer);
     if (moving) this.refineTimer = setTimeout(() => this.requestFrame(), DRAG_MS + 10);

@@ -35,7 +35,7 @@ export class FramePane {
   async onFrame(header, payload) {
     const d = this.demo;
     if (header.seq === this.inFlight) this.inFlight = null;
-    if (this.dirty) this.request(performance.now() - (d.lastInput || -1e9) < DRAG_MS);
+    if (this.dirty) this.request(d.moving());
     else if (this.moving) setTimeout(() => { if (this.inFlight === null && !this.dirty) this.request(false); }, DRAG_MS + 10);
     const bmp = await createImageBitmap(new Blob([payload], { type: "image/jpeg" }));
     if (header.seq <= this.drawnSeq) { bmp.close(); return; }

@@ -85,7 +85,7 @@ export class PlotPanes {
       // the 3D lobe costs tens of ms of CPU: while a slider moves it follows once the slider
       // rests (120 ms), so the render and the 2D plots keep their frame rate
       clearTimeout(st.timer);
-      if (performance.now() - (demo.lastInput || 0) < 120) { st.timer = setTimeout(() => this.request(kind), 130); return; }
+      if (demo.moving()) { st.timer = setTimeout(() => this.request(kind), 130); return; }
     }
     const msg = { type: kind === "lobe" ? "lobe" : "plot", view: demo.id, seq: ++demo.auxSeq, params: demo.requestParams() };
     if (kind === "lobe") msg.options = { azimuth: ((st.az % 360) + 360) % 360, elevation: st.el, size: 320 };
