@@ -250,9 +250,10 @@ export class ABPane {
   }
 }
 
-// the hook: every demo gets the A/B toggle among its tools; a slide's `ab: {open: true}` shows it
+// the hook: every demo gets the A/B toggle among its tools; a slide's `ab: {open: true}` shows it.
+// The A/B images are rendered by the server: the static copy (window.__pbrStatic) has no A/B mode.
 export function attach(demo) {
-  if (demo.deck.receiver || !demo.decl.ab_conventions) return null;
+  if (demo.deck.receiver || window.__pbrStatic || !demo.decl.ab_conventions) return null;
   const pane = demo.addPane(new ABPane(demo), "plots");
   demo.controls.tools.append(pane.toggle);
   demo.probe.el.after(pane.probe);  // the A/B readout goes under the main probe
