@@ -20,6 +20,7 @@ import { ColorScale } from "./colorscale.js";
 import { Probe } from "./probe.js";
 import { PlotPanes } from "./plotpanes.js";
 import { FramePane } from "./panes.js";
+import { Study } from "./study.js";
 import { attach as attachAB } from "./compare.js";
 
 const DRAG_MS = 120, DRAG_SIZE = 320;
@@ -58,10 +59,20 @@ export class Demo extends EventTarget {
     this.errorBox = h("div", { class: "demo-error", role: "alert" });
     this.render = h("div", { class: "render" }, receiver ? this.still : this.canvas, this.scale.el);
     const c = this.controls;
+    const plots = (this.decl.plots || []).length, panes = plots + (this.decl.compare ? 1 : 0);
+    // the layout (deck.css) sizes the render and the plots from what the slide has: with plots,
+    // a row of them under the render and the controls; with only a comparison, it sits under the
+    // render and the controls keep the whole height
+    this.section.classList.toggle("with-plots", plots > 0);
+    this.section.classList.toggle("with-pane", plots === 0 && panes > 0);
+    this.section.dataset.panes = panes;
     host.append(h("div", { class: "demo" },
-      h("div", { class: "demo-main" }, this.render,
-        h("div", { class: "demo-controls" }, c.terms, c.sliders, c.presets, c.tools, this.probe.el, this.errorBox)),
+      this.render,
+      h("div", { class: "demo-controls" }, c.terms, c.sliders, this.scale.logRow, c.presets, c.tools, this.errorBox),
       this.plots.el));
+    this.look = Study.look(this);
+    // the pixel readout: at the foot of the slide's text column, next to the render
+    (this.section.querySelector(".side") || host).append(this.probe.el);
     if (this.decl.compare && !receiver) {
       // the same state with the declared changes, beside the plots (e.g. IBL | point lights)
       this.cmp = this.addPane(new FramePane(this, { slot: "compare", set: this.decl.compare.set,
@@ -74,6 +85,7 @@ export class Demo extends EventTarget {
   }
   addPane(pane, where = "render") {
     this.panes[pane.slot] = pane;
+
     if (where === "plots") this.plots.el.prepend(pane.el);
     else this.render.insertBefore(pane.el, this.scale.el);
     return pane;
@@ -216,6 +228,7 @@ export class Demo extends EventTarget {
     this.drawnSeq = header.seq;
     stats.timeline.draws = stats.timeline.draws || [];
     if (stats.timeline.draws.length < 3) stats.timeline.draws.push([header.seq, performance.now()]);
+    const bitmap_w = bitmap.width;
     if (this.canvas.width !== bitmap.width) { this.canvas.width = bitmap.width; this.canvas.height = bitmap.height; }
     this.ctx2d.drawImage(bitmap, 0, 0);
     bitmap.close();
@@ -223,7 +236,7 @@ export class Demo extends EventTarget {
     this.render.classList.toggle("busy", !!header.busy);  // the server is loaded: drafts are lighter
     this.canvas.dataset.seq = header.seq;
     this.canvas.dataset.view = this.value("view");
-    this.scale.draw(header);
+    this.scale.draw(header, this.value("view"));
     const version = this.requestedVersion[header.seq];
     delete this.requestedVersion[header.seq];
     requestAnimationFrame(() => {
@@ -235,6 +248,9 @@ export class Demo extends EventTarget {
         stats.firstFrame[this.id] = now - this.shownAt;
         this.deck.afterFirstPaint();
       }
+      // every paint of the main render: when, which state, at full resolution or a draft (make bench)
+      if (!stats.paints) stats.paints = [];
+      if (stats.paints.length < 20000) stats.paints.push({ t: now, v: version, full: bitmap_w === this.frameSize(), demo: this.id });
       this.pendingInputs = this.pendingInputs.filter((inp) => {
         if (inp.v <= version) { stats.latencies.push(now - inp.t); return false; }
         return true;
