@@ -19,13 +19,13 @@ const STYLE = `
 .ab-panel[hidden] { display: none; }
 .ab-row { display: flex; gap: 10px; align-items: flex-start; }
 .ab-panel figure { margin: 0; display: flex; flex-direction: column; gap: 3px; }
-.ab-panel canvas.ab-frame { width: 256px; height: 256px; background: #1c1c1f; border-radius: 4px; cursor: crosshair; contain: strict; }
-.ab-panel figcaption { font-size: 15px; color: #bbb; max-width: 256px; min-height: 2.4em; line-height: 1.2em; }
+.ab-panel canvas.ab-frame { width: 200px; height: 200px; background: #1c1c1f; border-radius: 4px; cursor: crosshair; contain: strict; }
+.ab-panel figcaption { font-size: 15px; color: #bbb; max-width: 200px; min-height: 2.4em; line-height: 1.2em; }
 .ab-panel figcaption b { color: #ffd166; font-weight: normal; }
-.ab-bar { display: flex; flex-direction: column; width: 256px; font-size: 13px; }
-.ab-bar canvas { width: 256px; height: 10px; border: 1px solid #555; }
+.ab-bar { display: flex; flex-direction: column; width: 200px; font-size: 13px; }
+.ab-bar canvas { width: 200px; height: 10px; border: 1px solid #555; }
 .ab-bar .ab-ticks { display: flex; justify-content: space-between; font-variant-numeric: tabular-nums; }
-.ab-stats { font-size: 15px; font-variant-numeric: tabular-nums; color: #eee; max-width: 256px; }
+.ab-stats { font-size: 15px; font-variant-numeric: tabular-nums; color: #eee; max-width: 200px; }
 .ab-probe { font-size: 14px; min-height: 2em; color: #bbb; }
 .ab-probe[hidden] { display: none; }
 .reveal .demo .ab-probe table { font-size: 14px; margin: 0; border-collapse: collapse; }
@@ -33,9 +33,13 @@ const STYLE = `
 .reveal .demo table.ab-conv { font-size: 15px; border-collapse: collapse; margin: 0; }
 .reveal .demo .ab-conv th, .reveal .demo .ab-conv td { padding: 1px 4px; border: none; text-align: left; font-weight: normal; }
 .reveal .demo .ab-conv tr:first-child th { color: #999; }
-.ab-conv select, .ab-conv input { font-size: 15px; max-width: 124px; }
+.ab-conv select, .ab-conv input { font-size: 15px; max-width: 92px; }
 .ab-conv tr.differs th { color: #ffd166; }
-.ab-presets { display: flex; flex-wrap: wrap; gap: 4px; }
+.ab-presets { display: flex; flex-wrap: wrap; gap: 4px; max-width: 340px; }
+.ab-settings { display: flex; flex-direction: column; gap: 6px; }
+.ab-settings[hidden] { display: none; }
+.ab-all-label { font-size: 14px; color: #bbb; }
+.ab-conv tr[hidden] { display: none; }
 .demo.ab-on .plots > :not(.ab-panel) { display: none; }
 .demo button.ab-toggle.active { background: #ffd166; color: #111; border-color: #ffd166; }
 `;
@@ -76,10 +80,15 @@ export class ABPane {
         `${side.toUpperCase()}: ${pr.label}`));
     }
     const fig = (i, extra = []) => h("figure", {}, this.canvases[i], this.captions[i], ...extra);
+    // the conventions that differ between A and B are listed; "all" lists every one
+    this.allBox = h("input", { type: "checkbox", class: "ab-all" });
+    this.allBox.addEventListener("change", () => this.syncTable());
+    // A's and B's conventions, beside the three images
+    this.settings = h("div", { class: "ab-settings" }, this.table, this.presetBox,
+      h("label", { class: "ab-all-label" }, this.allBox, " all conventions"));
     this.el = h("div", { class: "ab-panel", hidden: "" },
       h("div", { class: "ab-row" }, fig(0), fig(1),
-        fig(2, [h("div", { class: "ab-bar" }, this.bar, this.ticks), this.stats]),
-        h("div", {}, this.table, this.presetBox)));
+        fig(2, [h("div", { class: "ab-bar" }, this.bar, this.ticks), this.stats]), this.settings));
     this.probe.hidden = true;
     this.el.hidden = true;
     this.toggle = h("button", { class: "ab-toggle", onclick: () => this.setVisible(!this.visible, true),
@@ -199,6 +208,7 @@ export class ABPane {
         input.value = p.kind === "bool" ? String(!!v) : String(v);
       }
       this.rows[i].classList.toggle("differs", !same(va, vb));
+      this.rows[i].hidden = !(this.allBox && this.allBox.checked) && same(va, vb);
     });
   }
   labels() {
