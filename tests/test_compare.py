@@ -451,7 +451,7 @@ def test_ab_mode_in_the_browser(tmp_path):
             const n = d.length / 4; return Math.sqrt(s2 / n - (s / n) * (s / n)); })""")
         assert len(std) == 3 and min(std) > 5, std  # A, B and the difference are all there, not blank
         stats = page.inner_text("#your-shader .ab-stats")
-        assert "W/(m²·sr)" in stats and "% of the pixels differ by more than one 8-bit code" in stats, stats
+        assert "W/(m²·sr)" in stats and "% of pixels over one 8-bit code on screen" in stats, stats
         assert "LearnOpenGL" in page.inner_text("#your-shader .ab-panel figcaption:nth-of-type(1), #your-shader .ab-panel")
         box = page.locator("#your-shader canvas.ab-d").bounding_box()
         page.mouse.move(box["x"] + box["width"] * 0.55, box["y"] + box["height"] * 0.45)
@@ -463,7 +463,7 @@ def test_ab_mode_in_the_browser(tmp_path):
         page.click("#your-shader button.ab-preset-b-lecture")
         page.wait_for_function(f"+document.querySelector('#your-shader .ab-panel').dataset.painted > {seq}", timeout=15000)
         page.wait_for_function("document.querySelector('#your-shader .ab-stats').innerText.includes('max 0,')", timeout=15000)
-        assert "0.0% of the pixels" in page.inner_text("#your-shader .ab-stats"), page.inner_text("#your-shader .ab-stats")
+        assert "0.0% of pixels" in page.inner_text("#your-shader .ab-stats"), page.inner_text("#your-shader .ab-stats")
         page.goto(url + "/#/ggx", wait_until="domcontentloaded", timeout=120000)
         page.wait_for_function("document.querySelector('#ggx canvas.frame') && document.querySelector('#ggx canvas.frame').dataset.painted", timeout=30000)
         assert page.locator("#ggx .ab-panel").is_hidden()

@@ -233,7 +233,7 @@ export class ABPane {
     const s = hd.stats;
     this.stats.replaceChildren(
       h("div", {}, `max ${fmt(s.max)}, mean ${fmt(s.mean)} ${hd.unit}`),
-      h("div", { class: "ab-share" }, `${(100 * s.share_over_one_code).toFixed(1)}% of the pixels differ by more than one 8-bit code on screen`));
+      h("div", { class: "ab-share" }, `${(100 * s.share_over_one_code).toFixed(1)}% of pixels over one 8-bit code on screen`));
   }
   at(e, canvas) {
     const hd = this.header;
