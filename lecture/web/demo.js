@@ -127,6 +127,7 @@ export class Demo extends EventTarget {
   rest() {
     this.restAt = performance.now();
     clearTimeout(this.refineTimer);
+    this.deck.url.flush();  // the link is current as soon as the slider rests
     this.requestFrame();
     for (const kind of this.plots.kinds()) if (kind === "lobe") this.plots.request(kind);
   }

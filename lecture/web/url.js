@@ -42,6 +42,7 @@ export class UrlState {
     const s = q.toString();
     history.replaceState(null, "", location.pathname + (s ? "?" + s : "") + location.hash);
   }
+  flush() { clearTimeout(this.timer); this.write(); }
   schedule() { clearTimeout(this.timer); this.timer = setTimeout(() => this.write(), 250); }
   write() {
     const q = new URLSearchParams(location.search);
