@@ -131,7 +131,7 @@ def test_cluster_stops_cleanly(cluster):
     url, token, proc, d = cluster
     pids = [int(p.read_text()) for p in [d / "nginx.pid"] if p.exists()]
     os.killpg(proc.pid, signal.SIGINT)
-    proc.wait(40)
+    proc.wait(90)  # each process gets 10 s after SIGTERM; a loaded machine needs them
     time.sleep(0.5)
     for pid in pids:
         assert not os.path.exists(f"/proc/{pid}") or open(f"/proc/{pid}/stat").read().split()[2] == "Z"

@@ -118,7 +118,8 @@ def test_shared_link_reproduces_state_and_reset(server, chromium):
     assert "active" in page.get_attribute(f"#{DEMO} button[data-view=specular]", "class")
     page.screenshot(path=str(ART / "04-ggx-link-1366.png"))
     page.click(f"#{DEMO} button.reset")
-    page.wait_for_timeout(300)
+    # the URL is rewritten at most every 250 ms: wait for it rather than for a fixed time
+    page.wait_for_function(f"!location.search.includes('{DEMO}.roughness')", timeout=10000)
     assert f"{DEMO}.roughness" not in page.url
     assert problems == [], problems
     page.close()
