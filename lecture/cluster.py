@@ -261,6 +261,9 @@ def main(argv=None):
             except subprocess.TimeoutExpired:
                 p.kill()
 
+    # Ctrl-C and SIGTERM both stop the cluster, also when started in the background by a shell
+    # that set SIGINT to ignored (then Python installs no KeyboardInterrupt handler of its own)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
     try:
         procs.append(subprocess.Popen([shutil.which("redis-server") or "/usr/bin/redis-server", str(files["redis"])],
