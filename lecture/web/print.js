@@ -133,10 +133,17 @@ export class PrintDemo {
         const c = h("canvas", { class: `plot plot-${slot}`, width: PLOT_W, height: PLOT_H });
         box.append(c);
         this.images[slot].after(box);
-        PBRPlot.draw(c, header.data, []);
-        await new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r)));
-        const chart = box.querySelector(".pbr-uplot canvas");
-        src = (header.data.kind === "polar" || !chart ? c : chart).toDataURL("image/png");
+        // plot.js sizes its canvas from the on-screen scale, which can be transient while the
+        // print layout settles: draw again until the canvas has at least half its print size
+        let drawn = c;
+        for (let tries = 0; tries < 20; tries++) {
+          PBRPlot.draw(c, header.data, []);
+          await new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r)));
+          const chart = box.querySelector(".pbr-uplot canvas");
+          drawn = header.data.kind === "polar" || !chart ? c : chart;
+          if (drawn.width >= PLOT_W / 2 && drawn.height >= PLOT_H / 2) break;
+        }
+        src = drawn.toDataURL("image/png");
         box.remove();
       } else {
         if (slot === "main" && (header.display === 2 || header.display === 3) && header.scale_max != null) {
