@@ -466,7 +466,8 @@ class Session(Client):
             self._post(job.slot, False, head[:-1] + ', "data": ' + result + "}")
         else:
             data, pick = result
-            h = json.dumps({**base, "pick": pick}).encode()
+            from .lobe import text_px  # its smallest text, in image pixels (the page's text report)
+            h = json.dumps({**base, "pick": pick, "text_px": text_px(job.args[1].get("size", (512, 512)))}).encode()
             self._post(job.slot, True, (struct.pack("<I", len(h)) + h, data))
 
     async def _send_loop(self):
@@ -721,7 +722,8 @@ BOOT = """(() => {
     boot.open = true; boot.t.open = performance.now();
     if (!window.__pbrDemoIds.includes(id)) return;
     const params = {};
-    for (const [k, v] of new URLSearchParams(location.search)) if (k.startsWith(id + ".")) params[k.slice(id.length + 1)] = v;
+    // the demo's parameters (not its A/B mode's ab, A.*, B.*: url.js)
+    for (const [k, v] of new URLSearchParams(location.search)) if (k.startsWith(id + ".") && !/^(ab$|[AB][.])/.test(k.slice(id.length + 1))) params[k.slice(id.length + 1)] = v;
     ws.send(JSON.stringify({ type: "frame", view: id, seq: 0, size: 512, params }));
   };
 })();"""

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import base64
 import io
+import os
 import time
 import urllib.request
 
@@ -103,6 +104,9 @@ def test_keyboard_navigation_slider_and_final_state(server, chromium):
     page.mouse.move(cbox["x"] + cbox["width"] * 0.6, cbox["y"] + cbox["height"] * 0.4)
     page.wait_for_function(f"document.querySelector('#{DEMO} .probe table') !== null", timeout=10000)
     assert "n\u00b7l" in page.inner_text(f"#{DEMO} .probe")
+    # and the conventions the pixel was shaded with, by name
+    probe = page.inner_text(f"#{DEMO} .probe")
+    assert "G model" in probe and "Schlick-GGX" in probe and "k_d coupling" in probe and "compensation" in probe, probe
     # the speaker-notes plugin is there (S opens the speaker view)
     page.wait_for_function("Reveal.hasPlugin('notes')", timeout=10000)
     assert problems == [], problems
@@ -317,7 +321,9 @@ def test_demo_state_seam_change_events_only_for_the_user(server, chromium):
     page.close()
 
 
-SIZES = [(1280, 720), (1920, 1080)]
+# the sizes the visual check runs at; PBR_VISUAL_SIZES="1280x720,1366x768,1920x1080,2560x1440" for more
+SIZES = [tuple(int(v) for v in s.split("x")) for s in
+         os.environ.get("PBR_VISUAL_SIZES", "1280x720,1920x1080").split(",")]
 
 
 def test_visual_check_every_slide_at_projector_and_laptop_sizes(server, chromium):
@@ -339,23 +345,35 @@ def test_visual_check_every_slide_at_projector_and_laptop_sizes(server, chromium
             page.evaluate(f"Reveal.slide(...Object.values(Reveal.getIndices(document.getElementById('{s.id}'))))")
             if s.demo is not None:
                 wait_painted(page, s.id)
-                page.wait_for_function(f"[...document.querySelectorAll('#{s.id} canvas.plot:not(.plot-lobe)')].every(c => c.dataset.seq)",
-                                       timeout=20000)  # the 2D plots drawn: their text counts
+                page.wait_for_function(f"[...document.querySelectorAll('#{s.id} canvas.plot')].every(c => c.dataset.seq)",
+                                       timeout=30000)  # the plots drawn (the 3D lobe too): their text counts
             page.evaluate("new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
             text = page.evaluate("__pbrTextReport()")
             layout = page.evaluate("__pbrLayoutReport()")
             page.screenshot(path=str(ART / f"visual-{w}x{h}-{s.file[:-3]}.png"))
             for kind, items in layout.items():
-                # KNOWN GAP: the A/B panel (compare.js) at 22 px text does not fit its row yet; its
-                # own layout is left out of this check until it is rearranged (the rest of the
-                # slide is checked)
-                failures += [f"{w}x{h} {s.id}: {kind}: {x}" for x in items if "(A/B)" not in x]
+                failures += [f"{w}x{h} {s.id}: {kind}: {x}" for x in items]
             smallest[(w, h, s.id)] = text
             # a plot library that reports its canvas text must report it for every plot it drew
             if page.evaluate("!!(window.PBRPlot && PBRPlot.minTextPx)"):
                 missing = page.evaluate("""[...Reveal.getCurrentSlide().querySelectorAll('canvas.plot:not(.plot-lobe)')]
                     .filter(c => c.dataset.seq && !c.dataset.minTextPx).map(c => c.dataset.kind)""")
                 failures += [f"{w}x{h} {s.id}: plot {k} did not report its text size" for k in missing]
+            # the 3D lobe's text (from its reply's text_px) is in the report
+            failures += [f"{w}x{h} {s.id}: the lobe did not report its text size" for _ in
+                         range(page.evaluate("Reveal.getCurrentSlide().querySelectorAll('canvas.plot-lobe:not([data-text-px])').length"))]
+        # the A/B mode opened on a slide that has plots (its panel takes their row): it fits too
+        page.evaluate(f"Reveal.slide(...Object.values(Reveal.getIndices(document.getElementById('{DEMO}'))))")
+        wait_painted(page, DEMO)
+        page.click(f"#{DEMO} button.ab-toggle")
+        page.wait_for_function(f"(() => {{ const p = document.querySelector('#{DEMO} .ab-panel'); return !p.hidden && p.dataset.painted; }})()",
+                               timeout=20000)
+        page.evaluate("new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
+        page.screenshot(path=str(ART / f"visual-{w}x{h}-{DEMO}-ab.png"))
+        for kind, items in page.evaluate("__pbrLayoutReport()").items():
+            failures += [f"{w}x{h} {DEMO} (A/B open): {kind}: {x}" for x in items]
+        smallest[(w, h, DEMO + " (A/B open)")] = page.evaluate("__pbrTextReport()")
+        page.click(f"#{DEMO} button.ab-toggle")
     small = {k[2]: v for k, v in smallest.items() if k[:2] == SIZES[0] and v["min_px"] < 14}
     assert not small, "text under 14 px at 1280x720: " + "; ".join(
         f"{sid}: {v['min_px']:.1f} px '{v['text']}' ({v['where']})" for sid, v in small.items())
@@ -388,4 +406,66 @@ def test_study_panel_hides_with_one_key_and_the_choice_is_in_the_link(server, ch
     page.keyboard.press("w")
     assert page.is_visible(look) and "mode=present" not in page.url
     assert problems == [], problems
+    page.close()
+
+
+def test_every_declared_view_has_a_label(server, chromium):
+    """Every view a slide can declare (lecture.params.VIEWS, and so every one the slides declare)
+    has a name on its solo button (dom.js TERM_LABEL), and every demo's buttons show it."""
+    from lecture.params import VIEWS
+    page = chromium.new_page(viewport={"width": 1280, "height": 720})
+    page.goto(f"{server}/#/{DEMO}", wait_until="domcontentloaded")
+    labels = page.evaluate("import('/static/dom.js').then(m => m.TERM_LABEL)")
+    declared = {v for s in load_deck() if s.demo is not None for v in s.demo.views}
+    assert declared <= set(VIEWS)
+    assert [v for v in VIEWS if not labels.get(v)] == []
+    assert labels["n_dot_l"] == "n\u00b7l"
+    page.goto(f"{server}/#/reflectance-equation", wait_until="domcontentloaded")
+    wait_painted(page, "reflectance-equation")
+    shown = page.evaluate("[...document.querySelectorAll('#reflectance-equation button.term')].map(b => [b.dataset.view, b.textContent])")
+    assert ["n_dot_l", "n\u00b7l"] in shown, shown
+    page.close()
+
+
+def test_ab_mode_state_is_in_the_link(server, chromium):
+    """Opening the A/B mode and changing a convention of A and of B writes them into the URL; the
+    link opens the mode the same way; a bad value in it is named."""
+    page = chromium.new_page(viewport={"width": 1280, "height": 720})
+    problems = watch(page)
+    page.goto(f"{server}/#/{DEMO}", wait_until="domcontentloaded")
+    wait_painted(page, DEMO)
+    assert "ab" not in page.url.split("#")[0]
+    page.click(f"#{DEMO} button.ab-toggle")
+    page.wait_for_function(f"location.search.includes('{DEMO}.ab=on')", timeout=10000)
+    page.check(f"#{DEMO} input.ab-all")  # every convention, not only those that differ
+    page.select_option(f"#{DEMO} select[name=ab-b-tonemap]", "reinhard")
+    page.wait_for_function(f"location.search.includes('{DEMO}.B.tonemap=reinhard')", timeout=10000)
+    page.select_option(f"#{DEMO} select[name=ab-a-g_model]", "smith_correlated")
+    page.wait_for_function(f"location.search.includes('{DEMO}.A.g_model=smith_correlated')", timeout=10000)
+    want = page.evaluate(f"window.__pbrDemos.get('{DEMO}').ab.getState()")
+    link = page.url
+    page.close()
+
+    page = chromium.new_page(viewport={"width": 1280, "height": 720})
+    page.goto(link, wait_until="domcontentloaded")
+    wait_painted(page, DEMO)
+    page.wait_for_function(f"(() => {{ const p = document.querySelector('#{DEMO} .ab-panel'); return !p.hidden && p.dataset.painted; }})()",
+                           timeout=20000)
+    assert page.evaluate(f"window.__pbrDemos.get('{DEMO}').ab.getState()") == want
+    assert page.input_value(f"#{DEMO} select[name=ab-b-tonemap]") == "reinhard"
+    assert page.input_value(f"#{DEMO} select[name=ab-a-g_model]") == "smith_correlated"
+    assert "reinhard" in page.evaluate(f"document.querySelector('#{DEMO} .ab-panel figcaption:nth-of-type(1), #{DEMO} .ab-panel').textContent")
+    # closing it again takes it out of the link
+    page.click(f"#{DEMO} button.ab-toggle")
+    page.wait_for_function(f"!location.search.includes('{DEMO}.ab=')", timeout=10000)
+    assert problems == [], problems
+    page.close()
+
+    page = chromium.new_page(viewport={"width": 1280, "height": 720})
+    page.goto(f"{server}/?{DEMO}.ab=on&{DEMO}.B.tonemap=sepia#/{DEMO}", wait_until="domcontentloaded")
+    wait_painted(page, DEMO)
+    msg = page.inner_text(f"#{DEMO} .demo-error")
+    assert "tonemap" in msg and "reinhard" in msg, msg                    # named, with what is allowed
+    assert page.input_value(f"#{DEMO} select[name=ab-b-tonemap]") != "sepia"
+    assert page.is_visible(f"#{DEMO} .ab-panel")
     page.close()

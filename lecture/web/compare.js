@@ -12,37 +12,56 @@
 // sets what A and B open on (and `open: true` shows the mode at once).
 import { h, fmt } from "./dom.js";
 import { viridisCss } from "./colorscale.js";
+import { Study } from "./study.js";
 
 const DRAG_MS = 120;
+// Laid out for the slide's 1920x1080 pixels at its minimum text size (22 px: 14 px at 1280x720):
+// three 180 px images with the difference's scale under the third and the statistics under all
+// three, then A's and B's conventions: only the rows where they differ ("all conventions" lists
+// every one), each value under a short name (OPTION_LABEL; the select's title gives the
+// declared value), the presets as "A:" and "B:" rows of short buttons.
 const STYLE = `
-.ab-panel { display: flex; flex-direction: column; gap: 6px; font-size: 15px; color: #ddd; width: 100%; }
+.ab-panel { display: flex; gap: 14px; align-items: flex-start; color: #ddd; width: 100%; }
 .ab-panel[hidden] { display: none; }
+.ab-images { display: flex; flex-direction: column; gap: 6px; flex: none; }
 .ab-row { display: flex; gap: 10px; align-items: flex-start; }
-.ab-panel figure { margin: 0; display: flex; flex-direction: column; gap: 3px; }
-.ab-panel canvas.ab-frame { width: 200px; height: 200px; background: #1c1c1f; border-radius: 4px; cursor: crosshair; contain: strict; }
-.ab-panel figcaption { font-size: 15px; color: #bbb; max-width: 200px; min-height: 2.4em; line-height: 1.2em; }
+.ab-panel figure { margin: 0; display: flex; flex-direction: column; gap: 3px; width: 180px; }
+.ab-panel canvas.ab-frame { width: 180px; height: 180px; background: #1c1c1f; border-radius: 4px; cursor: crosshair; contain: strict; }
+.ab-panel figcaption { color: #bbb; line-height: 1.2em; }
 .ab-panel figcaption b { color: #ffd166; font-weight: normal; }
-.ab-bar { display: flex; flex-direction: column; width: 200px; font-size: 13px; }
-.ab-bar canvas { width: 200px; height: 10px; border: 1px solid #555; }
-.ab-bar .ab-ticks { display: flex; justify-content: space-between; font-variant-numeric: tabular-nums; }
-.ab-stats { font-size: 15px; font-variant-numeric: tabular-nums; color: #eee; max-width: 200px; }
-.ab-probe { font-size: 14px; min-height: 2em; color: #bbb; }
+.ab-bar { display: flex; flex-direction: column; width: 180px; }
+.ab-bar canvas { width: 180px; height: 10px; border: 1px solid #555; box-sizing: border-box; }
+.ab-bar .ab-ticks { display: flex; justify-content: space-between; font-variant-numeric: tabular-nums; white-space: nowrap; }
+.ab-stats { font-variant-numeric: tabular-nums; color: #eee; max-width: 560px; line-height: 1.25; }
+.ab-probe { min-height: 2em; color: #bbb; }
 .ab-probe[hidden] { display: none; }
-.reveal .demo .ab-probe table { font-size: 14px; margin: 0; border-collapse: collapse; }
+.reveal .demo .ab-probe table { margin: 0; border-collapse: collapse; }
 .reveal .demo .ab-probe th, .reveal .demo .ab-probe td { padding: 0 5px; border: none; font-variant-numeric: tabular-nums; text-align: right; }
-.reveal .demo table.ab-conv { font-size: 15px; border-collapse: collapse; margin: 0; }
-.reveal .demo .ab-conv th, .reveal .demo .ab-conv td { padding: 1px 4px; border: none; text-align: left; font-weight: normal; }
-.reveal .demo .ab-conv tr:first-child th { color: #999; }
-.ab-conv select, .ab-conv input { font-size: 15px; max-width: 92px; }
-.ab-conv tr.differs th { color: #ffd166; }
-.ab-presets { display: flex; flex-wrap: wrap; gap: 4px; max-width: 340px; }
-.ab-settings { display: flex; flex-direction: column; gap: 6px; }
+.ab-settings { display: flex; flex-direction: column; gap: 6px; min-width: 0; }
 .ab-settings[hidden] { display: none; }
-.ab-all-label { font-size: 14px; color: #bbb; }
+.reveal .demo table.ab-conv { border-collapse: collapse; margin: 0; }
+.reveal .demo .ab-conv th, .reveal .demo .ab-conv td { padding: 1px 3px; border: none; text-align: left; font-weight: normal; line-height: 1.15; vertical-align: middle; }
+.reveal .demo .ab-conv tr:first-child th { color: #999; }
+.ab-conv select, .ab-conv input { max-width: none; padding: 0 2px; }
+.ab-conv input[type=number] { width: 4.2em; }
+.ab-conv tr.differs th { color: #ffd166; }
 .ab-conv tr[hidden] { display: none; }
+.ab-same { color: #999; }
+.ab-presets { display: flex; flex-direction: column; gap: 4px; }
+.ab-presets > div { display: flex; flex-wrap: wrap; gap: 4px; align-items: center; }
+.ab-presets .ab-side { color: #ffd166; min-width: 1.4em; }
+.demo .ab-presets button { padding: 1px 8px; }
+.ab-all-label { color: #bbb; }
 .demo.ab-on .plots > :not(.ab-panel) { display: none; }
 .demo button.ab-toggle.active { background: #ffd166; color: #111; border-color: #ffd166; }
 `;
+// short names for the conventions' values (the declared value is the option's title)
+const OPTION_LABEL = { clamp_nv: "max(n\u00b7v)", plus_epsilon: "+ 10\u207b\u2074", gamma22: "\u03b3 2.2", srgb: "sRGB",
+  aces: "ACES", reinhard: "Reinhard", neutral: "neutral", none: "none", schlick_ggx: "Schlick", smith_separable: "Smith, sep.",
+  smith_correlated: "Smith, h-c", one_minus_f: "1 \u2212 F", albedo_scaled: "albedo", direct: "point", ibl: "IBL",
+  "+y": "+Y (GL)", "-y": "\u2212Y (DX)" };
+const short = (label) => String(label).split(" (")[0];
+
 
 function style() {
   if (document.getElementById("ab-style")) return;
@@ -63,7 +82,12 @@ export class ABPane {
     this.declared = decl.ab || null;
     const lecture = (this.presets.lecture || { set: {} }).set;
     const start = this.declared || { a: { label: "", set: lecture }, b: { label: "", set: (this.presets.learnopengl || { set: {} }).set } };
-    this.a = { ...start.a.set }; this.b = { ...start.b.set };
+    // where the mode opens (the slide's `ab:` or the presets), then what a link changes
+    this.start = { a: { ...start.a.set }, b: { ...start.b.set }, open: !!(this.declared && this.declared.open) };
+    const link = demo.deck.url.readAB(demo.id, this.conv);
+    if (link.errors.length && demo.urlErrors) demo.urlErrors.push(...link.errors);
+    this.linkOpen = link.open;
+    this.a = { ...start.a.set, ...link.a }; this.b = { ...start.b.set, ...link.b };
     this.inFlight = null; this.dirty = false; this.drawnSeq = -1; this.visible = false; this.header = null;
     this.canvases = ["a", "b", "d"].map((k) => h("canvas", { class: `ab-frame ab-${k}`, width: 256, height: 256,
       "aria-label": { a: "A", b: "B", d: "difference |A - B|" }[k] }));
@@ -74,10 +98,11 @@ export class ABPane {
     this.probe = h("div", { class: "ab-probe" }, "hover A, B or the difference to read a pixel");
     this.table = h("table", { class: "ab-conv" });
     this.presetBox = h("div", { class: "ab-presets" });
-    for (const side of ["a", "b"]) for (const [name, pr] of Object.entries(this.presets)) {
-      this.presetBox.append(h("button", { class: `ab-preset ab-preset-${side}-${name}`,
-        onclick: () => this.setSide(side, { ...pr.set }), title: `set every convention of ${side.toUpperCase()} to ${pr.label}` },
-        `${side.toUpperCase()}: ${pr.label}`));
+    for (const side of ["a", "b"]) {
+      this.presetBox.append(h("div", {}, h("span", { class: "ab-side" }, `${side.toUpperCase()}:`),
+        ...Object.entries(this.presets).map(([name, pr]) => h("button", { class: `ab-preset ab-preset-${side}-${name}`,
+          onclick: () => this.setSide(side, { ...pr.set }), title: `set every convention of ${side.toUpperCase()} to ${pr.label}` },
+          short(pr.label)))));
     }
     const fig = (i, extra = []) => h("figure", {}, this.canvases[i], this.captions[i], ...extra);
     // the conventions that differ between A and B are listed; "all" lists every one
@@ -86,9 +111,11 @@ export class ABPane {
     // A's and B's conventions, beside the three images
     this.settings = h("div", { class: "ab-settings" }, this.table, this.presetBox,
       h("label", { class: "ab-all-label" }, this.allBox, " all conventions"));
+    this.same = h("div", { class: "ab-same" });
+    this.settings.insertBefore(this.same, this.presetBox);
     this.el = h("div", { class: "ab-panel", hidden: "" },
-      h("div", { class: "ab-row" }, fig(0), fig(1),
-        fig(2, [h("div", { class: "ab-bar" }, this.bar, this.ticks), this.stats]), this.settings));
+      h("div", { class: "ab-images" }, h("div", { class: "ab-row" }, fig(0), fig(1),
+        fig(2, [h("div", { class: "ab-bar" }, this.bar, this.ticks)])), this.stats), this.settings);
     this.probe.hidden = true;
     this.el.hidden = true;
     this.toggle = h("button", { class: "ab-toggle", onclick: () => this.setVisible(!this.visible, true),
@@ -106,8 +133,21 @@ export class ABPane {
     this.toggle.classList.toggle("active", this.visible);
     const root = this.demo.host && this.demo.host.querySelector(".demo");
     if (root) root.classList.toggle("ab-on", this.visible);
+    // the row under the render is the A/B panel's while it is open: the study panel goes elsewhere
+    if (this.demo.lookPlaced) Study.place(this.demo, true);
     if (v) this.request(false);
-    if (user) this.demo.changed("ab", this.visible);
+    if (user) { this.demo.changed("ab", this.visible); this.demo.deck.url.schedule(); }
+  }
+  // the link's part of the state: {ab: "on"|"off", "A.<name>": value, "B.<name>": value}, only what
+  // differs from where the mode opens
+  linkEntries() {
+    const out = {};
+    if (this.visible !== this.start.open) out.ab = this.visible ? "on" : "off";
+    for (const side of ["a", "b"]) for (const p of this.conv) {
+      const v = this[side][p.name], s0 = this.start[side][p.name];
+      if (v !== undefined && !same(v, s0)) out[`${side.toUpperCase()}.${p.name}`] = String(v);
+    }
+    return out;
   }
   message(moving) {
     const d = this.demo;
@@ -159,6 +199,7 @@ export class ABPane {
   setOne(side, name, value) { this[side] = { ...this[side], [name]: value }; this.syncTable(); this.changed(); }
   changed() {
     this.demo.changed("ab", { a: this.a, b: this.b });
+    this.demo.deck.url.schedule();
     this.demo.lastInput = performance.now();
     this.request(false);
   }
@@ -184,7 +225,7 @@ export class ABPane {
           input = h("select", { name: `ab-${side}-${p.name}` }, h("option", { value: "true" }, "on"), h("option", { value: "false" }, "off"));
           input.addEventListener("change", () => this.setOne(side, p.name, input.value === "true"));
         } else if (p.kind === "choice") {
-          input = h("select", { name: `ab-${side}-${p.name}` }, ...p.options.map((o) => h("option", { value: o }, o)));
+          input = h("select", { name: `ab-${side}-${p.name}` }, ...p.options.map((o) => h("option", { value: o, title: o }, OPTION_LABEL[o] || o)));
           input.addEventListener("change", () => this.setOne(side, p.name, input.value));
         } else {
           input = h("input", { type: "number", name: `ab-${side}-${p.name}`, min: p.min, max: p.max, step: p.step });
@@ -210,6 +251,8 @@ export class ABPane {
       this.rows[i].classList.toggle("differs", !same(va, vb));
       this.rows[i].hidden = !(this.allBox && this.allBox.checked) && same(va, vb);
     });
+    const n = this.rows.filter((r) => r.hidden).length;
+    if (this.same) this.same.textContent = n ? `${n} more the same in A and B` : "";
   }
   labels() {
     const dec = this.declared;
@@ -267,6 +310,6 @@ export function attach(demo) {
   const pane = demo.addPane(new ABPane(demo), "plots");
   demo.controls.tools.append(pane.toggle);
   demo.probe.el.after(pane.probe);  // the A/B readout goes under the main probe
-  if (demo.decl.ab && demo.decl.ab.open) pane.setVisible(true);
+  if (pane.linkOpen ?? pane.start.open) pane.setVisible(true);
   return pane;
 }

@@ -16,5 +16,7 @@ export const fmt = (x) => {
   return a >= 1e4 || a < 1e-3 ? x.toExponential(2) : x.toPrecision(4).replace(/\.?0+$/, "");
 };
 
+// every view a slide can declare (lecture/params.py VIEWS) has one (tests/test_e2e.py holds it)
 export const TERM_LABEL = { full: "L\u2092 (full)", D: "D", G1_l: "G1(l)", G1_v: "G1(v)", G: "G", F: "F",
-  specular: "DFG/(4 n\u00b7v n\u00b7l)", diffuse: "diffuse", normal: "normal" };
+  specular: "DFG/(4 n\u00b7v n\u00b7l)", diffuse: "diffuse", normal: "normal", tangent_normal: "tangent-space normal",
+  n_dot_l: "n\u00b7l", kd: "k_d" };

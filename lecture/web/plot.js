@@ -297,34 +297,49 @@
         }
         return st.u.root.querySelector(".u-legend");
       };
-      let leg = build(false), lh = leg ? leg.offsetHeight : 0;
-      if (leg && lh > 0.38 * H && specs.some((p) => p.serie && p.serie.material)) { leg = build(true); lh = leg ? leg.offsetHeight : 0; }
-      // below or beside (in as many columns as its height needs): whichever leaves the larger plot area
-      const rows = leg ? [...leg.querySelectorAll("tr")] : [], series = rows.filter((r) => !r.classList.contains("pbr-note"));
-      const colW = Math.max(0, ...series.map((r) => r.offsetWidth)) + 12, rowH = Math.max(1, ...series.map((r) => r.offsetHeight));
-      // the note wraps to the column's width (two rows)
-      const perCol = Math.max(1, Math.floor((H - 6) / rowH)), cols = Math.ceil((rows.length + (rows.length > series.length ? 1 : 0)) / perCol);
-      const legW = cols * colW;
-      const axesW = 60 + sc.tick * 3, axesH = 3 * sc.tick + 34;  // room the axes take, roughly
-      const below = W * Math.max(0, H - lh - axesH), beside = Math.max(0, W - legW - axesW) * (H - axesH);
-      st.legendChoice = { W, H, lh, legW, colW, perCol, cols, below, beside };
-      if (leg && lh > 0.3 * H && legW <= 0.6 * W && beside > 1.15 * below) {
+      // below or beside (in as many columns as its height needs), with the full or (materials) the
+      // short labels: whichever leaves the more useful plot area (a chart much wider than tall shows
+      // its curves no better: width counts up to 2.5 times the height); the full labels unless the
+      // short ones leave clearly more
+      const measure = (leg, short) => {
+        const lh = leg ? leg.offsetHeight : 0;
+        const rows = leg ? [...leg.querySelectorAll("tr")] : [], series = rows.filter((r) => !r.classList.contains("pbr-note"));
+        const colW = Math.max(0, ...series.map((r) => r.offsetWidth)) + 16, rowH = Math.max(1, ...series.map((r) => r.offsetHeight));
+        // the note wraps to the column's width (two rows)
+        const perCol = Math.max(1, Math.floor((H - 6) / rowH)), cols = Math.ceil((rows.length + (rows.length > series.length ? 1 : 0)) / perCol);
+        const legW = cols * colW;
+        // the room the axes take, as this chart measured it (its canvas is W x (H - 10))
+        const axesW = Math.max(0, W - st.u.bbox.width / sc.dpr), axesH = Math.max(0, H - 10 - st.u.bbox.height / sc.dpr);
+        const useful = (w, h) => Math.min(Math.max(0, w), 2.5 * Math.max(0, h)) * Math.max(0, h);
+        const below = useful(W - axesW, H - lh - axesH), beside = leg && legW <= 0.6 * W ? useful(W - legW - axesW, H - axesH) : 0;
+        return { short, W, H, lh, legW, colW, perCol, cols, below, beside, side: beside > 1.15 * below, best: Math.max(below, beside) };
+      };
+      let leg = build(false), choice = measure(leg, false);
+      if (leg && specs.some((p) => p.serie && p.serie.material)) {
+        const long = choice, legS = build(true), shortC = measure(legS, true);
+        if (shortC.best > 1.15 * long.best) { leg = legS; choice = shortC; } else leg = build(false);
+      }
+      const { legW, colW, perCol, lh, below, beside } = choice;
+      st.legendChoice = choice;
+      if (choice.side) {
         host.classList.add("side");
         leg.style.width = legW + "px";
         leg.style.setProperty("--legend-rows", perCol);
         leg.style.setProperty("--legend-col", colW - 12 + "px");
         st.u.setSize({ width: W - legW, height: H - 2 });
       } else st.u.setSize({ width: W, height: Math.max(40, H - lh - 2) });
-      {  // an axis label longer than its side is cut to its symbol (the part before ':')
+      {  // an axis label longer than its side is cut: to the part before ':', before its unit ' (',
+        // to its last word (the symbol: "E(n.v)"), else left out (the caption and readout name it)
         const m = document.createElement("canvas").getContext("2d"); m.font = font(sc.label);
+        let fit = true;
         for (const [i, room] of [[0, st.u.bbox.width / sc.dpr - 8], [1, st.u.bbox.height / sc.dpr - 8]]) {
-          const a = st.u.axes[i];
-          if (a.label && m.measureText(a.label).width > room) {
-            a.label = a.label.split(":")[0];
-            if (m.measureText(a.label).width > room) a.label = a.label.split(" (")[0];
-            st.u.redraw(false, true);
-          }
+          const a = st.u.axes[i], full = a.label;
+          const cuts = [(t) => t.split(":")[0], (t) => t.split(" (")[0], (t) => t.trim().split(/\s+/).pop(), () => ""];
+          for (const cut of cuts) if (a.label && m.measureText(a.label).width > room) a.label = cut(a.label);
+          if (a.label !== full) st.u.redraw(false, true);
+          fit = fit && m.measureText(a.label).width <= room + 0.5;
         }
+        canvas.dataset.axisLabelsFit = fit ? "yes" : "no";
       }
       st.fits = !(leg && (host.classList.contains("side") ? leg.offsetHeight > H + 1 : leg.offsetHeight > 0.6 * H));
       canvas.dataset.plotFits = st.fits ? "yes" : "no";  // no: the box is too small for the chart and its legend at this text size

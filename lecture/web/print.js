@@ -6,14 +6,13 @@
 //
 // URL: ?print-pdf (one page per slide), &fragments (a page per fragment state), &notes (the
 // speaker notes under each slide), &only=id,id (those slides only: tests, a partial handout).
-import { h } from "./dom.js";
+import { h, TERM_LABEL as PAGE_TERM_LABEL } from "./dom.js";
 
 const query = new URLSearchParams(location.search);
 export const PRINT = query.has("print-pdf");
 const PRINT_SIZE = 1024, COMPARE_SIZE = 512, PLOT_W = 420, PLOT_H = 300, LOBE_SIZE = 600;  // plots: as on screen
 const NOTES_HEIGHT = 420;
-const TERM_LABEL = { full: "L\u2092 (full render)", D: "D", G1_l: "G1(l)", G1_v: "G1(v)", G: "G", F: "F",
-  specular: "specular DFG/(4 n\u00b7v n\u00b7l)", diffuse: "diffuse", normal: "normal", tangent_normal: "tangent-space normal" };
+const TERM_LABEL = { ...PAGE_TERM_LABEL, full: "L\u2092 (full render)", specular: "specular DFG/(4 n\u00b7v n\u00b7l)" };
 
 const CSS = `
 html.print-pdf .reveal .slides section.has-demo { display: grid !important; grid-template-columns: 640px 1fr; gap: 28px; height: 1080px; }

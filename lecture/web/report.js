@@ -10,7 +10,8 @@
 //   window.__pbrLayoutReport(root?)  what is wrong with the layout of the current slide:
 //     {overflow: [...], clipped: [...], overlaps: [...]} (each a short description): text outside
 //     the slide, text clipped by a box that hides overflow (a box that scrolls does not hide it),
-//     a control over a render or a plot.
+//     a control over a render or a plot, the study panel scrolling, a select's value or a plot's
+//     axis label cut, the slide number over text.
 const SKIP = "aside.notes, script, style, .katex-mathml";
 
 function slideScale() {
@@ -135,6 +136,50 @@ export function layoutReport(root = Reveal.getCurrentSlide()) {
   for (const el of root.querySelectorAll(".slide-text, .katex-display, .control, .probe, figcaption, .demo-controls, .look")) {
     if (!visible(el) || !clipsContent(el)) continue;
     if (el.scrollWidth > el.clientWidth + 2 || el.scrollHeight > el.clientHeight + 2) out.clipped.push(`${describe(el)} content larger than its box`);
+  }
+  // the study panel scrolls only once a reader opens a hint: as laid out, it shows all it holds
+  for (const el of root.querySelectorAll(".look")) {
+    if (visible(el) && el.scrollHeight > el.clientHeight + 2) out.clipped.push(`${describe(el)} scrolls: its text is cut (${el.scrollHeight} px in ${el.clientHeight})`);
+  }
+  // ... and lies over no other text (a caption it squeezed, say)
+  for (const el of root.querySelectorAll(".look")) {
+    if (!visible(el)) continue;
+    const rl = el.getBoundingClientRect();
+    for (const [n, t] of textNodes(root)) {
+      if (el.contains(t)) continue;
+      const range = document.createRange();
+      range.selectNodeContents(n);
+      if ([...range.getClientRects()].some((r) => overlap(r, rl) > 2)) { out.overlaps.push(`${describe(el)} over ${describe(t)} "${n.nodeValue.trim().slice(0, 30)}"`); break; }
+    }
+  }
+  // a select or number field shows its value whole (a select's text is no text node)
+  const meas = document.createElement("canvas").getContext("2d");
+  for (const el of root.querySelectorAll("select, input[type=number]")) {
+    if (!visible(el)) continue;
+    const cs = getComputedStyle(el), text = el.tagName === "SELECT" ? (el.selectedOptions[0] || {}).text || "" : el.value;
+    meas.font = `${cs.fontWeight} ${cs.fontSize} ${cs.fontFamily}`;
+    const room = el.clientWidth - parseFloat(cs.paddingLeft) - parseFloat(cs.paddingRight) - (el.tagName === "SELECT" ? 16 : 0);
+    if (meas.measureText(text).width > room + 1) out.clipped.push(`${describe(el)} "${text.slice(0, 30)}" cut by its box`);
+  }
+  // a control is whole: not cut by a box that hides what does not fit
+  for (const el of root.querySelectorAll("select, input, button")) {
+    if (!visible(el)) continue;
+    const r = el.getBoundingClientRect();
+    for (let a = el.parentElement; a && a !== root.parentElement; a = a.parentElement) {
+      if (clipsContent(a) && !inside(r, a.getBoundingClientRect())) { out.clipped.push(`${describe(el)} ${el.name || el.textContent.slice(0, 20)} clipped by ${describe(a)}`); break; }
+    }
+  }
+  // a plot's axis label is whole (plot.js shortens one to what its side has room for)
+  for (const c of root.querySelectorAll("canvas.plot[data-axis-labels-fit=no]")) if (visible(c)) out.clipped.push(`${describe(c)} an axis label is cut`);
+  // reveal.js's slide number, in the corner of the window, over none of the slide's text
+  const num = document.querySelector(".reveal > .slide-number");
+  if (num && visible(num)) {
+    const rn = num.getBoundingClientRect();
+    for (const [n, el] of textNodes(root)) {
+      const range = document.createRange();
+      range.selectNodeContents(n);
+      if ([...range.getClientRects()].some((r) => overlap(r, rn) > 2)) { out.overlaps.push(`slide number over ${describe(el)} "${n.nodeValue.trim().slice(0, 30)}"`); break; }
+    }
   }
   const images = [...root.querySelectorAll("canvas.frame, img.frame, canvas.plot")].filter(visible);
   const controls = [...root.querySelectorAll("button, input, select, label, output, .control, .terms, .presets, .tools, .probe, .look, .scale-labels span, figcaption"),

@@ -5,6 +5,8 @@
 // them again; the choice is in the URL (?mode=present), so a link opens the way it was left.
 import { h } from "./dom.js";
 
+const PLOT_MIN_W = 520;  // slide px: a plot narrower than this beside the panel is too small to read
+
 export class Study {
   constructor(url) {
     this.url = url;
@@ -57,11 +59,28 @@ export class Study {
     text.append(h("details", { class: "more" }, h("summary", {}, "More: what is precise here"), body));
   }
 
-  // a demo's panel: built by the demo (it knows its declaration), placed beside the slide text
+  // a demo's panel: built by the demo (it knows its declaration), placed beside the slide text.
+  // Each help text is split at its first pause (":", ";", "." or "," outside brackets): where the
+  // panel has not the room for every text (Study.place), only the first part shows and a "more"
+  // button opens the rest in place.
   static look(demo) {
     const decl = demo.decl;
-    const items = decl.params.filter((p) => p.help).map((p) =>
-      h("li", {}, h("b", {}, p.label), " ", p.help));
+    const items = decl.params.filter((p) => p.help).map((p) => {
+      const [head, rest] = Study.split(p.help);
+      const name = h("b", {}, p.label);
+      const li = h("li", {}, name, " ", h("span", { class: "look-head" }, head.replace(/[:;.,]$/, "")));
+      const more = h("button", { class: "look-more", type: "button", "aria-expanded": "false",
+        title: "the rest of this hint" }, "more");
+      const toggle = () => {
+        const open = li.classList.toggle("open");
+        more.setAttribute("aria-expanded", String(open));
+        more.textContent = open ? "less" : "more";
+      };
+      more.addEventListener("click", toggle);
+      name.addEventListener("click", () => { if (li.closest(".look.names")) toggle(); });  // names only: the name opens it
+      if (rest) li.append(h("span", { class: "look-rest" }, head.slice(-1), " ", rest), h("span", { class: "look-cut" }, "\u2026"), " ", more);
+      return li;
+    });
     const panel = h("div", { class: "look", role: "note" },
       h("div", { class: "look-title" }, "What to look for"),
       decl.look ? h("p", { class: "look-hint" }, decl.look) : null,
@@ -69,26 +88,67 @@ export class Study {
     (demo.section.querySelector(".side") || demo.section).append(panel);
     return panel;
   }
+  // "Drag towards 1: every curve falls" -> ["Drag towards 1:", "every curve falls"]; ["text", ""]
+  // when it has no pause after its first dozen characters and before its last
+  static split(text) {
+    let depth = 0;
+    for (let i = 0; i < text.length - 1; i++) {
+      const c = text[i];
+      if (c === "(" || c === "[") depth++;
+      else if (c === ")" || c === "]") depth = Math.max(0, depth - 1);
+      else if (depth === 0 && i >= 12 && ":;.,".includes(c) && text[i + 1] === " " && !/(e\.g|i\.e|cf|vs)$/.test(text.slice(0, i))) {
+        const rest = text.slice(i + 2).trim();
+        return rest.length >= 12 ? [text.slice(0, i + 1), rest] : [text, ""];
+      }
+    }
+    return [text, ""];
+  }
 
   // The panel goes where it fits, in this order: the row under the render (beside the plots, if
-  // any), under the demo's controls, under the slide's text; where none has the room it stays in
-  // the one it overflows least and scrolls. The slide is laid out in its own 1920x1080 pixels at
-  // every window size, so this is decided once per demo, when first shown.
-  static place(demo) {
+  // any), under the demo's controls, under the slide's text; where none has the room for every
+  // hint in full, the first that has it with the hints cut to their first part ("more" opens the
+  // rest); else the first that has room for the parameters' names (a click on one opens its hint);
+  // where none has even that, the one it overflows least, and it scrolls. The slide is laid
+  // out in its own 1920x1080 pixels at every window size, so this is decided once per demo, when
+  // first shown (and again when the A/B mode takes the row under the render: Study.place(demo, true)).
+  static place(demo, again = false) {
     const panel = demo.look;
-    if (!panel || demo.lookPlaced || document.documentElement.classList.contains("present-mode")) return;
-    const boxes = [demo.host.querySelector(".plots"), demo.host.querySelector(".demo-controls"), demo.section.querySelector(".side")];
-    if (boxes.some((b) => !b) || !boxes[1].offsetHeight) return;
-    const over = (box) => Math.max(box.scrollHeight - box.clientHeight, box.scrollWidth - box.clientWidth);
-    const put = (box) => { const probe = box.querySelector(":scope > .probe"); box.insertBefore(panel, probe); };
-    let best = null;
-    for (const box of boxes) {
-      put(box);
-      const o = over(box);
-      if (o <= 1) { best = null; break; }
-      if (!best || o < best.o) best = { box, o };
+    if (!panel || (demo.lookPlaced && !again) || document.documentElement.classList.contains("present-mode")) return;
+    // measured on the slide as it will stay: its formulas typeset (raw TeX has another size), its fonts in
+    if (demo.section.querySelector(".math:not([data-done])") || (document.fonts && document.fonts.status !== "loaded")) {
+      clearTimeout(demo.lookRetry);
+      demo.lookRetry = setTimeout(() => Study.place(demo, again), 200);
+      return;
     }
-    if (best) put(best.box);
+    const plots = demo.host.querySelector(".plots");
+    const boxes = [plots, demo.host.querySelector(".demo-controls"), demo.section.querySelector(".side")];
+    if (boxes.some((b) => !b) || !boxes[1].offsetHeight) return;
+    // the A/B mode hides the row's other content: the panel goes elsewhere while it is open
+    const open = boxes.filter((b) => !(b === plots && demo.host.querySelector(".demo.ab-on")));
+    // it does not fit where it overflows its box, scrolls, squeezes a plot below a readable width or
+    // a pane (an image and its caption) below its image's width
+    const over = (box) => Math.max(box.scrollHeight - box.clientHeight, box.scrollWidth - box.clientWidth,
+      panel.scrollHeight - panel.clientHeight, panel.scrollWidth - panel.clientWidth,
+      ...[...box.querySelectorAll(":scope > .plot-panel")].map((p) => PLOT_MIN_W - p.offsetWidth),
+      ...[...box.querySelectorAll(":scope > .pane")].map(squeezed));
+    const put = (box) => { const probe = box.querySelector(":scope > .probe"); box.insertBefore(panel, probe); };
+    // a pane beside the panel stacks its caption under its image (deck.css): neither may be narrower than the image
+    const squeezed = (pane) => {
+      const c = pane.querySelector("canvas"), cap = pane.querySelector("figcaption");
+      return c ? Math.max(c.offsetHeight - c.offsetWidth, cap && cap.textContent.trim() ? c.offsetWidth - cap.offsetWidth : 0) : 0;
+    };
+    let best = null;
+    for (const form of ["", "compact", "names"]) {
+      panel.classList.remove("compact", "names");
+      if (form) panel.classList.add(form);
+      for (const box of open) {
+        put(box);
+        const o = over(box);
+        if (o <= 1) { demo.lookPlaced = true; return; }
+        if (form === "names" && (!best || o < best.o)) best = { box, o };
+      }
+    }
+    put(best.box);
     demo.lookPlaced = true;
   }
 }

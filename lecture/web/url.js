@@ -1,6 +1,7 @@
 // url.js: owns the page's URL state: ?<demo>.<param>=value beside reveal.js's #/slide. Reads a
 // demo's values from a link (only what its declaration allows; the rest is named, not used) and
-// writes every demo's non-default values back (debounced: browsers throttle history updates).
+// writes every demo's non-default values back (debounced: browsers throttle history updates),
+// with its A/B mode's state (?<demo>.ab=on|off, ?<demo>.A.<convention>=value, .B. likewise).
 export class UrlState {
   constructor() {
     this.params = new URLSearchParams(location.search);
@@ -35,6 +36,31 @@ export class UrlState {
     }
     return { params, errors };
   }
+  // the A/B mode's part of a link (compare.js): ?<demo>.ab=on|off and ?<demo>.A.<convention>=value,
+  // ?<demo>.B.<convention>=value for what A and B change from where the mode opens ->
+  // {open: bool | undefined, a: {...}, b: {...}, errors: [...]}; conv: the declared conventions
+  readAB(id, conv) {
+    const out = { open: undefined, a: {}, b: {}, errors: [] };
+    for (const [k, v] of this.params) {
+      const parts = k.split(".");
+      if (parts[0] !== id) continue;
+      if (parts.length === 2 && parts[1] === "ab") {
+        if (v === "on" || v === "off") out.open = v === "on";
+        else out.errors.push(`ignored ${k}=${v.slice(0, 24)} from the link: allowed on, off`);
+        continue;
+      }
+      if (parts.length !== 3 || !(parts[1] === "A" || parts[1] === "B")) continue;
+      const p = conv.find((q) => q.name === parts[2]);
+      if (!p) { out.errors.push(`ignored ${k} from the link: ${parts[2].slice(0, 24)} is not a convention (allowed: ${conv.map((q) => q.name).join(", ")})`); continue; }
+      const set = out[parts[1].toLowerCase()];
+      if (p.kind === "bool") { if (v === "true" || v === "false") { set[p.name] = v === "true"; continue; } }
+      else if (p.kind === "choice") { if (p.options.includes(v)) { set[p.name] = v; continue; } }
+      else { const x = Number(v); if (v !== "" && Number.isFinite(x) && x >= p.min && x <= p.max) { set[p.name] = x; continue; } }
+      out.errors.push(`ignored ${k}=${v.slice(0, 24)} from the link: allowed ` +
+        (p.kind === "bool" ? "true or false" : p.kind === "choice" ? p.options.join(", ") : `${p.min} to ${p.max}`));
+    }
+    return out;
+  }
   // ?mode=present (study.js); null removes it
   setMode(mode) {
     const q = new URLSearchParams(location.search);
@@ -53,6 +79,7 @@ export class UrlState {
         if (JSON.stringify(value) === JSON.stringify(d.defaults[name])) q.delete(key);
         else q.set(key, Array.isArray(value) ? value.join(",") : String(value));
       }
+      if (d.ab) for (const [k, v] of Object.entries(d.ab.linkEntries())) q.set(`${d.id}.${k}`, v);
     }
     const s = q.toString();
     history.replaceState(null, "", location.pathname + (s ? "?" + s : "") + location.hash);
