@@ -3,8 +3,8 @@ drag, a flood from one client; each beside a single-client baseline measured in 
 
 A client sends what the page sends during a 60 Hz drag on the GGX slide (lecture/web/demo.js and
 plotpanes.js): one frame in flight (a 320 px draft while the slider moves, the full 512 px
-frame when it rests), each 2D plot (curve_D, polar) one in flight and at most every 22 ms, the
-3D lobe once the slider rests. Latency is from an input to the arrival of the first frame whose
+frame when it rests), each 2D plot (curve_D, polar) of a newer state in the same message as the
+frame request, the 3D lobe once the slider rests. Latency is from an input to the arrival of the first frame whose
 parameters are at least that new (what the page's slider_to_paint measures, less the decode).
 Clients run in separate processes (4 at most), never in the server's, on the same machine.
 """
@@ -21,7 +21,7 @@ import time
 import numpy as np
 
 DEMO, PLOTS = "ggx", ("curve_D", "polar")
-HZ, DRAG_SIZE, REST_SIZE, PLOT_MS = 60.0, 320, 512, 22
+HZ, DRAG_SIZE, REST_SIZE = 60.0, 320, 512
 
 
 def _roughness(cid: int, i: int) -> float:
@@ -36,7 +36,7 @@ async def page_client(url: str, cid: int, seconds: float, t_start: float, on_fra
     busy = 0
     async with websockets.connect(url.replace("http://", "ws://") + "/ws", max_size=None) as ws:
         version = 0
-        state = {"frame": None, "dirty_frame": False, "seq": 0, "plots": {k: [None, 0.0, False] for k in PLOTS}}
+        state = {"frame": None, "dirty_frame": False, "seq": 0, "plots": {k: [None, -1] for k in PLOTS}}  # [seq in flight, version]
         sent_version: dict[int, int] = {}
         final_version = None
         done = asyncio.Event()
@@ -48,19 +48,22 @@ async def page_client(url: str, cid: int, seconds: float, t_start: float, on_fra
             state["seq"] += 1
             msg = {"type": "frame", "view": DEMO, "seq": state["seq"], "params": params(),
                    "size": REST_SIZE if rest else DRAG_SIZE}
+            seq = state["seq"]
             if not rest:
                 msg["draft"] = True
-            sent_version[state["seq"]] = version
-            state["frame"] = state["seq"]
+            # the 2D plots of a newer state ride in the frame's message, as the page sends them
+            plots = []
+            for kind, st in state["plots"].items():
+                if st[1] != version:
+                    state["seq"] += 1
+                    st[0], st[1] = state["seq"], version
+                    plots.append({"plot": kind, "options": {}, "seq": state["seq"]})
+            if plots:
+                msg["plots"] = plots
+            sent_version[seq] = version
+            state["frame"] = seq
             state["dirty_frame"] = False
             await ws.send(json.dumps(msg))
-
-        async def send_plot(kind):
-            st = state["plots"][kind]
-            state["seq"] += 1
-            st[0], st[1], st[2] = state["seq"], time.perf_counter(), False
-            await ws.send(json.dumps({"type": "plot", "view": DEMO, "seq": state["seq"], "plot": kind,
-                                      "params": params()}))
 
         async def receiver():
             nonlocal busy
@@ -88,9 +91,6 @@ async def page_client(url: str, cid: int, seconds: float, t_start: float, on_fra
                     st = state["plots"][h["plot"]]
                     if h["seq"] == st[0]:
                         st[0] = None
-                        if st[2]:
-                            await asyncio.sleep(max(0.0, st[1] + PLOT_MS / 1e3 - time.perf_counter()))
-                            await send_plot(h["plot"])
                 elif h["type"] == "error":
                     if state["frame"] == h.get("seq"):
                         state["frame"] = None
@@ -108,11 +108,6 @@ async def page_client(url: str, cid: int, seconds: float, t_start: float, on_fra
                 await send_frame()
             else:
                 state["dirty_frame"] = True
-            for kind, st in state["plots"].items():
-                if st[0] is None and time.perf_counter() - st[1] >= PLOT_MS / 1e3:
-                    await send_plot(kind)
-                else:
-                    st[2] = True
             await asyncio.sleep(max(0.0, t0 + (i + 1) / HZ - time.perf_counter()))
         # the slider rests: the full-size frame of the final state (and the lobe) must arrive
         final_version = version
@@ -148,13 +143,19 @@ def _group(url, cids, seconds, t_start, q):
     q.put(asyncio.run(run()))
 
 
+_next_cid = [0]
+
+
 def run_clients(url: str, n: int, seconds: float = 4.0, processes: int | None = None) -> list[dict]:
-    """n page-like clients dragging at once for ``seconds``, spread over a few processes."""
+    """n page-like clients dragging at once for ``seconds``, spread over a few processes. Every
+    client of every run has its own id, so its own slider values: no run is served from the
+    frames an earlier one left in the server's cache."""
     processes = processes or min(4, n)
     ctx = mp.get_context("spawn")
     q = ctx.Queue()
     t_start = time.time() + 3.0 + 0.05 * n  # every process connected before the drag starts
-    groups = [list(range(i, n, processes)) for i in range(processes)]
+    first, _next_cid[0] = _next_cid[0], _next_cid[0] + n
+    groups = [list(range(first + i, first + n, processes)) for i in range(processes)]
     procs = [ctx.Process(target=_group, args=(url, g, seconds, t_start, q), daemon=True) for g in groups if g]
     for p in procs:
         p.start()

@@ -57,6 +57,7 @@ def _demos():
     deck = load_deck(SLIDES_DIR)  # the same tuple while no slide file changed: its dict is kept
     if _demos_of[0] is not deck:
         _demos_of[:] = [deck, {s.id: s.demo for s in deck if s.demo is not None}]
+        _VALIDATED.clear()  # a slide changed: its declaration decides again
     return _demos_of[1]
 
 
@@ -242,6 +243,7 @@ LOBE_DEADLINE_S = 10.0
 HEAVY_DEADLINE_S = 300.0
 MAX_DIGITS = 20          # a JSON number longer than this is refused before it is converted
 MAX_DEPTH = 16           # JSON nesting
+MAX_BUNDLED = 4  # 2D plot requests one frame request may carry
 RATE, BURST = 400.0, 400.0  # messages per second per socket (token bucket); more are coalesced
 
 
@@ -431,7 +433,7 @@ class Session(Client):
     def error(self, message: str, msg: dict | None = None):
         out = {"type": "error", "message": message}
         if isinstance(msg, dict):
-            for k in ("view", "seq", "type"):
+            for k in ("view", "seq", "type", "plot"):
                 if k in msg and isinstance(msg[k], (str, int)) and not isinstance(msg[k], bool):
                     out["request_" + k if k == "type" else k] = msg[k] if not isinstance(msg[k], str) else msg[k][:64]
         self.errors.append(json.dumps(out))
@@ -449,7 +451,9 @@ class Session(Client):
         base = {"type": info["type"], "view": info["view"], "seq": info["seq"]}
         if info["type"] == "frame":
             meta, data = result
-            h = json.dumps({**base, **meta, "slot": info["slot"], "busy": busy}).encode()
+            # server_ms: from the request's arrival to its reply queued (render_ms of it in the worker)
+            h = json.dumps({**base, **meta, "slot": info["slot"], "busy": busy,
+                            "server_ms": round((time.monotonic() - job.t) * 1e3, 2)}).encode()
             self._post(job.slot, True, (struct.pack("<I", len(h)) + h, data))
             if self.metrics is not None:
                 self.metrics.frame_sent()
@@ -521,6 +525,8 @@ class Session(Client):
         try:
             job = self._job(msg)
             self.scheduler.submit(self, job)
+            if job.info["type"] == "frame" and msg.get("plots") is not None:
+                self._bundled_plots(msg, job)
         except Refused as e:
             if self.metrics is not None:
                 self.metrics.refused.labels("outstanding").inc()
@@ -530,21 +536,43 @@ class Session(Client):
         except Exception as e:  # noqa: BLE001 - never let one message take the socket down
             return self.error(f"bad message: {type(e).__name__}: {str(e)[:120]}", msg)
 
+    def _bundled_plots(self, msg: dict, frame: Job):
+        """A frame request may carry its page's 2D plot requests for the same state
+        (``plots: [{plot, options, seq}]``, at most MAX_BUNDLED): each is queued as if sent on its
+        own, with the frame's validated parameters; a bad one gets its own error."""
+        plots = msg["plots"]
+        if not isinstance(plots, list) or len(plots) > MAX_BUNDLED:
+            return self.error(f"plots must be a list of at most {MAX_BUNDLED} plot requests "
+                              "{plot, options, seq}", {"view": msg.get("view"), "type": "plot"})
+        for p in plots:
+            if not isinstance(p, dict):
+                self.error("each of plots must be an object {plot, options, seq}", {"view": msg.get("view"), "type": "plot"})
+                continue
+            sub = {**p, "type": "plot", "view": msg["view"]}
+            try:
+                self.scheduler.submit(self, self._job(sub, P=frame.args[0]))
+            except Refused as e:
+                self.error(str(e), sub)
+            except (BadRequest, ParamError, SlideError) as e:
+                self.error(str(e), sub)
+
     def _replay(self):
         text, self.deferred = self.deferred, None
         if text is not None and not self.closed:
             self.tokens = max(self.tokens, 1.0)
             asyncio.get_running_loop().create_task(self.on_message(text))
 
-    def _job(self, msg: dict) -> Job:
+    def _job(self, msg: dict, P: dict | None = None) -> Job:
         kind = msg.get("type", "frame")
         if kind not in MESSAGE_TYPES:
             raise BadRequest(f"type={str(kind)[:20]!r} is not allowed: one of {', '.join(MESSAGE_TYPES)}")
         demo = _demo(msg.get("view"))
         seq = _int(msg, "seq", 0, 2 ** 53)
-        P = demo.validate(msg.get("params", {}))
+        if P is None:
+            P, pk = _validated(demo, msg["view"], msg.get("params", {}))
+        else:
+            pk = params_key(P)
         info = {"type": kind, "view": msg["view"], "seq": seq}
-        pk = params_key(P)
         if kind == "frame":
             size = _int(msg, "size", MIN_SIZE, MAX_SIZE, 512)
             draft = msg.get("draft", False)
@@ -599,6 +627,33 @@ class Session(Client):
 
 
 TEXTURES = jobs.TEXTURES
+
+
+_VALIDATED: OrderedDict = OrderedDict()  # (view, the request's own params) -> (P, its key): a room's
+_VALIDATED_MAX = 512                    # followers ask for the same state, each validated once
+
+
+def _validated(demo, view: str, params) -> tuple[dict, str]:
+    """``demo.validate(params)`` and its canonical key, remembered for recent identical params
+    (dozens of followers send the same state at once; the key's text costs more than the check)."""
+    try:
+        # the type too: true and 1 are equal in Python but not the same request
+        memo = (view, tuple(sorted((k, type(v).__name__, tuple(v) if isinstance(v, list) else v)
+                                   for k, v in params.items())))
+        hash(memo)
+    except (AttributeError, TypeError):  # not an object of plain values: validate says what is wrong
+        memo = None
+    if memo is not None and memo in _VALIDATED:
+        _VALIDATED.move_to_end(memo)
+        P, pk = _VALIDATED[memo]
+        return dict(P), pk
+    P = demo.validate(params)
+    pk = params_key(P)
+    if memo is not None:
+        _VALIDATED[memo] = (dict(P), pk)
+        while len(_VALIDATED) > _VALIDATED_MAX:
+            _VALIDATED.popitem(last=False)
+    return P, pk
 
 
 def _plot_options(o, P) -> dict:
@@ -747,7 +802,9 @@ def serve(host: str = "127.0.0.1", port: int = 8000, classroom: bool = False,
     # on the same socket; only beyond that does the WebSocket layer itself close the connection
     config = uvicorn.Config(create_app(classroom=room, allow_origins=allow_origins), host=host, port=port,
                             log_level="warning", ws_max_size=1 << 20, http=HttpProtocol, ws=WebSocketProtocol,
-                            timeout_graceful_shutdown=3)
+                            # JPEG frames and PNG lobes do not compress: deflating every message
+                            # cost CPU on both ends (zlib here, inflate in the browser) for nothing
+                            ws_per_message_deflate=False, timeout_graceful_shutdown=3)
     _Server(config).run()
     print("PBR Lecture stopped.", flush=True)
 

@@ -145,6 +145,42 @@ def test_every_bad_message_gets_its_error_and_the_socket_lives(server):
     assert "Traceback" not in log and "UnicodeDecodeError" not in log and "Exceeds the limit" not in log, log[-2000:]
 
 
+def test_frames_go_uncompressed_and_a_frame_request_carries_its_plots(server):
+    """JPEG does not deflate: the socket negotiates no permessage-deflate (a browser and the
+    websockets client both offer it). A frame request may carry its 2D plot requests: each is
+    answered as a plot reply of its own seq; a bad one gets its own error, the frame still comes."""
+    async def run():
+        async with websockets.connect(ws_url(server), max_size=None) as ws:
+            offered = ws.request.headers.get("Sec-WebSocket-Extensions", "")
+            assert "permessage-deflate" in offered  # the client did offer it ...
+            assert "permessage-deflate" not in (ws.response.headers.get("Sec-WebSocket-Extensions") or "")
+            await ws.send(json.dumps({"type": "frame", "view": DEMO, "seq": 7, "size": 64, "params": {"roughness": 0.3},
+                                      "plots": [{"plot": "curve_D", "options": {}, "seq": 8},
+                                                {"plot": "polar", "options": {"cos_weighted": True}, "seq": 9},
+                                                {"plot": "no_such_plot", "seq": 10}]}))
+            got, errors = {}, {}
+            while len(got) + len(errors) < 4:
+                m = await asyncio.wait_for(ws.recv(), 20)
+                if isinstance(m, bytes):
+                    n = struct.unpack("<I", m[:4])[0]
+                    h = json.loads(m[4:4 + n])
+                    got[h["seq"]] = h
+                    continue
+                msg = json.loads(m)
+                (errors if msg["type"] == "error" else got)[msg["seq"]] = msg
+            assert got[7]["type"] == "frame" and got[7]["size"] == 64
+            assert got[8]["type"] == "plot" and got[8]["plot"] == "curve_D" and got[8]["data"]["kind"] == "curve_D"
+            assert got[9]["plot"] == "polar" and got[9]["data"]["cos_weighted"] is True
+            assert errors[10]["request_type"] == "plot" and "no_such_plot" in errors[10]["message"]
+            await ws.send(json.dumps({"type": "frame", "view": DEMO, "seq": 11, "size": 64, "plots": "curve_D"}))
+            err = None
+            while not (isinstance(err, dict) and err.get("type") == "error"):
+                m = await asyncio.wait_for(ws.recv(), 20)
+                err = json.loads(m) if isinstance(m, str) else None
+            assert "plots must be a list of at most" in err["message"]
+    asyncio.run(run())
+
+
 def _raw_http(url, data: bytes) -> bytes:
     host, port = url.rsplit("/", 1)[1].split(":")
     with socket.create_connection((host, int(port)), timeout=10) as s:

@@ -44,18 +44,26 @@ export class ColorScale {
     this.el.classList.toggle("hidden", !numeric);
     this.logRow.classList.toggle("hidden", !numeric);
     if (!numeric) return;
-    this.title.textContent = (QUANTITY[term] || term) + (header.log_scale ? ", log₁₀ scale" : "");
-    for (let y = 0; y < this.colorbar.height; y++) {
-      const t = 1 - y / (this.colorbar.height - 1);
-      c.fillStyle = header.display === 2 ? `rgb(${255 * t},${255 * t},${255 * t})` : viridisCss(t);
-      c.fillRect(0, y, this.colorbar.width, 1);
+    const title = (QUANTITY[term] || term) + (header.log_scale ? ", log₁₀ scale" : "");
+    if (this.title.textContent !== title) this.title.textContent = title;
+    // the gradient depends on the colour map only; the labels on the top value (each frame of a
+    // drag changes it): five spans kept, their text set
+    if (this.gradient !== header.display) {
+      this.gradient = header.display;
+      for (let y = 0; y < this.colorbar.height; y++) {
+        const t = 1 - y / (this.colorbar.height - 1);
+        c.fillStyle = header.display === 2 ? `rgb(${255 * t},${255 * t},${255 * t})` : viridisCss(t);
+        c.fillRect(0, y, this.colorbar.width, 1);
+      }
     }
-    const top = header.scale_max, labels = [];
-    for (let i = 0; i <= 4; i++) {
-      const t = i / 4;
-      const v = header.log_scale ? top * Math.pow(10, 3 * (t - 1)) : top * t;
-      labels.push(h("span", { style: `bottom:${t * 100}%` }, fmt(v)));
+    if (!this.spans) {
+      this.spans = [0, 1, 2, 3, 4].map((i) => h("span", { style: `bottom:${(i / 4) * 100}%` }));
+      this.labels.replaceChildren(...this.spans);
     }
-    this.labels.replaceChildren(...labels);
+    const top = header.scale_max;
+    this.spans.forEach((span, i) => {
+      const t = i / 4, text = fmt(header.log_scale ? top * Math.pow(10, 3 * (t - 1)) : top * t);
+      if (span.textContent !== text) span.textContent = text;
+    });
   }
 }

@@ -25,6 +25,22 @@ import { attach as attachAB } from "./compare.js";
 
 const DRAG_MS = 120, DRAG_SIZE = 320;
 
+// A frame's JPEG, decoded off the main thread: WebCodecs' ImageDecoder reads the socket's bytes as
+// they are (createImageBitmap needs a Blob, which Chromium registers with its browser process
+// first: an IPC round trip per frame); {image, width, close()}.
+export async function decodeJpeg(bytes) {
+  if (typeof ImageDecoder === "function") {
+    try {
+      const dec = new ImageDecoder({ data: bytes, type: "image/jpeg" });
+      const { image } = await dec.decode();
+      dec.close();
+      return { image, width: image.displayWidth, height: image.displayHeight, close: () => image.close() };
+    } catch (e) { /* a decoder that refuses: the Blob path below */ }
+  }
+  const bmp = await createImageBitmap(new Blob([bytes], { type: "image/jpeg" }));
+  return { image: bmp, width: bmp.width, height: bmp.height, close: () => bmp.close() };
+}
+
 export class Demo extends EventTarget {
   // deck: {transport, url, stats, receiver, initial, revealReady, afterFirstPaint()}
   constructor(section, deck) {
@@ -161,8 +177,8 @@ export class Demo extends EventTarget {
   update() {
     if (this.deck.receiver) return this.updateStill();
     if (!this.active()) return;
-    this.requestFrame();
-    for (const kind of this.plots.kinds()) this.plots.request(kind);
+    this.requestFrame();  // with the 2D plots where the transport bundles them
+    for (const kind of this.plots.kinds()) if (kind === "lobe" || !this.transport.bundles) this.plots.request(kind);
   }
   onReconnect() {
     this.inFlight = null;
@@ -192,11 +208,14 @@ export class Demo extends EventTarget {
     if (moving) this.refineTimer = setTimeout(() => this.requestFrame(), DRAG_MS + 10);
     const msg = { type: "frame", view: this.id, seq: ++this.seq, size, params: this.requestParams() };
     if (moving) msg.draft = true;  // a frame that the resting one will replace: lighter JPEG
+    // the 2D plots of this state ride in the same message (one send and one parse per input)
+    const plots = this.transport.bundles ? this.plots.bundle(msg.seq) : [];
+    if (plots.length) msg.plots = plots;
     this.requestedVersion[msg.seq] = this.version;
     if (this.transport.send(msg)) {
       this.inFlight = msg.seq; this.dirty = false; this.sentAt = performance.now();
       for (const p of Object.values(this.panes)) p.request(moving);  // the extra panes follow
-    }
+    } else this.plots.unbundle(plots);
   }
 
   onReply(header, payload) {
@@ -215,7 +234,11 @@ export class Demo extends EventTarget {
   }
   onError(header) {
     for (const p of Object.values(this.panes)) if (p.onError(header)) return;
-    if (header.request_type === "frame" || header.request_type === undefined) { this.inFlight = null; if (this.dirty) this.requestFrame(); }
+    if (header.request_type === "frame" || header.request_type === undefined) {
+      this.inFlight = null;
+      if (header.seq !== undefined) this.plots.refused(header.seq);
+      if (this.dirty) this.requestFrame();
+    }
     this.plots.onError(header);
   }
   showError(message) {
@@ -229,10 +252,11 @@ export class Demo extends EventTarget {
     if (header.seq === this.inFlight) {
       this.inFlight = null;
       stats.roundTrips = stats.roundTrips || [];
-      if (stats.roundTrips.length < 5000) stats.roundTrips.push([performance.now() - this.sentAt, header.render_ms]);
+      if (stats.roundTrips.length < 5000) stats.roundTrips.push([performance.now() - this.sentAt, header.render_ms, header.server_ms]);
     }
     if (this.dirty) this.requestFrame();          // the newest slider state goes out at once
-    const bitmap = await createImageBitmap(new Blob([payload], { type: "image/jpeg" }));
+    else this.plots.flush();                      // plots left behind with no frame to ride
+    const bitmap = await decodeJpeg(payload);
     const tDecoded = performance.now();
     if (header.seq <= this.drawnSeq) { bitmap.close(); return; }  // never draw an older frame over a newer one
     this.drawnSeq = header.seq;
@@ -240,7 +264,7 @@ export class Demo extends EventTarget {
     if (stats.timeline.draws.length < 3) stats.timeline.draws.push([header.seq, performance.now()]);
     const bitmap_w = bitmap.width;
     if (this.canvas.width !== bitmap.width) { this.canvas.width = bitmap.width; this.canvas.height = bitmap.height; }
-    this.ctx2d.drawImage(bitmap, 0, 0);
+    this.ctx2d.drawImage(bitmap.image, 0, 0);
     bitmap.close();
     this.frameHeader = header;
     this.render.classList.toggle("busy", !!header.busy);  // the server is loaded: drafts are lighter

@@ -1,9 +1,10 @@
 // plotpanes.js: owns a demo's plot panels: where each plot sits, its request/reply bookkeeping
-// (one in flight, the newest state next; 2D plots at most every PLOT_MS while a slider moves, the
-// 3D lobe once it rests), pins (overlays of an earlier state), the lobe's drag-to-rotate and the
-// readout of the value under the cursor. Drawing is window.PBRPlot's (plot.js):
-//   PBRPlot.draw(canvas, data, pins), PBRPlot.readout(canvas, data, event), PBRPlot.title(kind),
-//   PBRPlot.fmt(x).
+// (2D plots ride in the demo's frame requests where the transport bundles them, so they follow the
+// frames at their rate; elsewhere one in flight, the newest state next, at most every PLOT_MS
+// while a slider moves; the 3D lobe once it rests), pins (overlays of an earlier state), the lobe's
+// drag-to-rotate and the readout of the value under the cursor. Drawing is window.PBRPlot's
+// (plot.js): PBRPlot.draw(canvas, data, pins), PBRPlot.readout(canvas, data, event),
+// PBRPlot.title(kind), PBRPlot.fmt(x).
 import { h } from "./dom.js";
 
 const PLOT_MS = 22;
@@ -71,6 +72,28 @@ export class PlotPanes {
     return h("figure", { class: `plot-panel plot-panel-${kind}` }, canvas, h("figcaption", {}, PBRPlot.title(kind), opts, readout));
   }
 
+  // the 2D plots that ride with a frame request (transport.bundles): each one whose data is older
+  // than the demo's state, even if an older request of it is still out (the server keeps one
+  // running and the newest queued per plot: the plots follow the frames, at their rate);
+  // [{plot, options, seq}]
+  bundle(frameSeq) {
+    const demo = this.demo, out = [];
+    for (const [kind, st] of Object.entries(this.state)) {
+      if (kind === "lobe") continue;
+      if (st.version === demo.version && (st.data || st.inFlight !== null)) continue;  // e.g. the resting frame of a drag
+      clearTimeout(st.timer);
+      const seq = ++demo.auxSeq;
+      out.push({ plot: kind, options: st.options, seq });
+      st.inFlight = seq; st.dirty = false; st.version = demo.version; st.lastSent = performance.now(); st.ride = frameSeq;
+    }
+    return out;
+  }
+  unbundle(list) { for (const p of list) { const st = this.state[p.plot]; if (st && st.inFlight === p.seq) st.inFlight = null; } }
+  // the frame request they rode with was refused as a whole: none of them will be answered
+  refused(frameSeq) { for (const st of Object.values(this.state)) if (st.ride === frameSeq && st.inFlight !== null) { st.inFlight = null; st.dirty = true; } }
+  // the plots that wait for a frame to ride with, when none is coming: sent on their own
+  flush() { for (const [kind, st] of Object.entries(this.state)) if (kind !== "lobe" && st.dirty && st.inFlight === null) this.request(kind); }
+
   request(kind, rotating = false) {
     const demo = this.demo, st = this.state[kind];
     if (!st || !demo.active()) return;
@@ -96,7 +119,8 @@ export class PlotPanes {
     const st = this.state[header.plot];
     if (!st) return;
     if (header.seq === st.inFlight) st.inFlight = null;
-    if (st.dirty) this.request(header.plot);
+    // a newer state waits: with the next frame if one is in flight (bundled), else on its own
+    if (st.dirty && !(this.demo.transport.bundles && this.demo.inFlight !== null)) this.request(header.plot);
     if (header.seq < (st.drawnSeq || 0)) return;
     st.drawnSeq = header.seq;
     st.data = header.data;
@@ -128,7 +152,10 @@ export class PlotPanes {
     requestAnimationFrame(() => { stats.plotPaint = stats.plotPaint || [];
       if (stats.plotPaint.length < 20000) stats.plotPaint.push({ kind, t: performance.now(), v, demo: demo.id }); });
   }
-  onError(header) { const st = this.state[header.request_type]; if (st) st.inFlight = null; }
+  onError(header) {
+    const st = this.state[header.request_type === "plot" ? header.plot : header.request_type];
+    if (st && (header.seq === undefined || header.seq === st.inFlight)) st.inFlight = null;
+  }
   reset() { for (const s of Object.values(this.state)) s.inFlight = null; }
 
   togglePin(kind, button) {

@@ -7,6 +7,9 @@
 //   send(msg) -> boolean      msg = {type: "frame"|"plot"|"lobe"|"probe", view, seq, params, ...}
 //                             (frame: size, slot, draft; plot: plot, options; lobe: options;
 //                             probe: size, x, y). false when it cannot be sent now (not open).
+//   bundles                   true if a frame request may carry its demo's 2D plot requests
+//                             (frame.plots = [{plot, options, seq}]: one message per input; the
+//                             replies still come one per plot)
 //   stillUrl(view, params, size) -> URL of a JPEG still of exactly that state (no socket needed)
 //   events (it is an EventTarget):
 //     "open"   connected or reconnected: requests in flight are lost, ask again
@@ -25,6 +28,7 @@ export class SocketTransport extends EventTarget {
     super();
     this.stats = stats;
     this.ws = null; this.open = false; this.bound = false;
+    this.bundles = true;
   }
   bind() { this.bound = true; this.connect(); }
   unbind() { this.bound = false; if (this.ws) this.ws.close(); }
