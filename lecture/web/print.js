@@ -27,8 +27,9 @@ html.print-pdf .print-side img { height: 300px; max-height: none; width: auto; m
 html.print-pdf .print-side figcaption { font-size: 18px; color: #aaa; max-width: 420px; }
 html.print-pdf .print-scale { margin-top: 8px; color: #ddd; }
 html.print-pdf .static-note { display: none; }
+html.print-pdf .print-plot-stage { position: fixed; left: -${4 * PLOT_W}px; top: 0; transform: none; z-index: -1; }
 html.print-pdf .print-plot-box { position: relative; width: ${PLOT_W}px; height: ${PLOT_H}px; }
-html.print-pdf .print-plot-box canvas.plot { width: ${PLOT_W}px; height: ${PLOT_H}px; }
+html.print-pdf .print-plot-box canvas.plot { display: block; width: ${PLOT_W}px; height: ${PLOT_H}px; }
 html.print-pdf .reveal .speaker-notes-pdf { font-size: 20px; line-height: 1.35; color: #ddd; background: #202226;
   border-top: 2px solid #555; padding: 10px 18px; max-height: ${NOTES_HEIGHT - 40}px; overflow: hidden; }`;
 if (PRINT && query.get("only")) {
@@ -129,19 +130,22 @@ export class PrintDemo {
         // drawn by plot.js in the page (the polar plot on the canvas, a line plot by uPlot on a
         // chart canvas over it), then kept as an image: a canvas does not survive reveal.js's copy
         // of a page per fragment
+        // The canvas is drawn in a box of the print size on a stage of its own, outside the slides:
+        // a slide may not be laid out yet (reveal.js lays out the print pages after the stills
+        // come in), and a canvas with no laid-out size draws nothing (plot.js sizes from it).
         const box = h("div", { class: "print-plot-box" });
         const c = h("canvas", { class: `plot plot-${slot}`, width: PLOT_W, height: PLOT_H });
         box.append(c);
-        this.images[slot].after(box);
-        // plot.js sizes its canvas from the on-screen scale, which can be transient while the
-        // print layout settles: draw again until the canvas has at least half its print size
+        plotStage().append(box);
+        // kept once it has really drawn: a good share of its pixels differ from its background
         let drawn = c;
-        for (let tries = 0; tries < 20; tries++) {
+        for (let tries = 0; tries < 40; tries++) {
           PBRPlot.draw(c, header.data, []);
           await new Promise((r) => requestAnimationFrame(() => requestAnimationFrame(r)));
           const chart = box.querySelector(".pbr-uplot canvas");
           drawn = header.data.kind === "polar" || !chart ? c : chart;
-          if (drawn.width >= PLOT_W / 2 && drawn.height >= PLOT_H / 2) break;
+          if (drawnShare(drawn) > 0.01) break;
+          if (tries === 39) throw new Error(`its ${header.data.kind} plot drew nothing (${drawn.width}x${drawn.height} px)`);
         }
         src = drawn.toDataURL("image/png");
         box.remove();
@@ -153,11 +157,11 @@ export class PrintDemo {
         }
         src = URL.createObjectURL(new Blob([payload], { type: header.type === "lobe" ? "image/png" : "image/jpeg" }));
       }
-      const imgs = [...document.querySelectorAll(`img[data-print="${this.id}:${slot}"]`)];
-      await Promise.all(imgs.map((im) => { im.src = src; return im.decode().catch(() => {}); }));
-      for (const im of imgs) im.dataset.loaded = "1";
+      stills.set(`${this.id}:${slot}`, { src, tag: String(stills.size + 1) });
+      await fill(`${this.id}:${slot}`, [this.images[slot]]);
     } catch (e) {
       status.errors.push(`${this.id} ${slot}: ${e.message}`);
+      this.images[slot].dataset.failed = "1";
     }
     this.done();
   }
@@ -172,7 +176,9 @@ export class PrintDemo {
     this.waiting.delete(header.seq);
     pump();
     status.errors.push(`${this.id} ${slot}: ${header.message}`);
-    for (const im of document.querySelectorAll(`img[data-print="${this.id}:${slot}"]`)) im.alt = header.message;
+    for (const im of new Set([this.images[slot], ...document.querySelectorAll(`img[data-print="${this.id}:${slot}"]`)])) {
+      im.alt = header.message; im.dataset.failed = "1";
+    }
     this.done();
   }
   done() {
@@ -186,12 +192,49 @@ export class PrintDemo {
   showError(message) { status.errors.push(`${this.id}: ${message}`); }
 }
 
+// Every still that came in (data-print key -> src), put into every copy of its image in the page.
+// Filled again once reveal.js has laid out the pages: while it builds them, the slides are in page
+// boxes not yet in the document, so a reply that comes in then finds only the demo's own images.
+const stills = new Map(), filling = new WeakMap();
+async function fill(key, own = []) {
+  const { src, tag } = stills.get(key);
+  const imgs = new Set([...own, ...document.querySelectorAll(`img[data-print="${key}"]`)]);
+  await Promise.all([...imgs].filter((im) => im.dataset.loaded !== tag && filling.get(im) !== tag).map((im) => {
+    filling.set(im, tag); im.src = src;
+    return im.decode().catch(() => {}).then(() => { im.dataset.loaded = tag; });
+  }));
+}
+const fillAll = () => Promise.all([...stills.keys()].map((k) => fill(k)));
+
+// the off-screen stage the print plots are drawn on (a box of the print size, unscaled)
+let stage = null;
+function plotStage() {
+  if (!stage || !stage.isConnected) { stage = h("div", { class: "print-plot-stage", "aria-hidden": "true" }); document.body.append(stage); }
+  return stage;
+}
+// the share of a canvas's pixels that differ from its top-left (background) pixel
+function drawnShare(canvas) {
+  if (!(canvas.width > 0 && canvas.height > 0)) return 0;
+  const d = canvas.getContext("2d").getImageData(0, 0, canvas.width, canvas.height).data;
+  let n = 0;
+  for (let i = 0; i < d.length; i += 4) {
+    if (Math.abs(d[i] - d[0]) + Math.abs(d[i + 1] - d[1]) + Math.abs(d[i + 2] - d[2]) + Math.abs(d[i + 3] - d[3]) > 48) n++;
+  }
+  return n / (d.length / 4);
+}
+
 // ready: reveal.js has laid out the pages, every image is in, the formulas are typeset
 export function checkReady() {
   if (!PRINT || status.ready) return;
+  // formulas and stills of slides that were out of the document while reveal.js built the pages
+  const deck = window.__pbrDeck;
+  if (status.laidOut && window.katex && deck && deck.maths) deck.maths.render(document);
+  if (status.laidOut) fillAll();
   const typeset = document.querySelectorAll(".math:not([data-done])").length === 0;
   const images = [...document.images].every((im) => im.complete);  // the slides' own pictures too
-  if (status.pending === 0 && status.laidOut && typeset && images) {
+  const stillsIn = [...document.querySelectorAll("img[data-print]")].every((im) =>
+    im.dataset.failed || (stills.has(im.dataset.print) && im.dataset.loaded === stills.get(im.dataset.print).tag));
+  if (status.pending === 0 && status.laidOut && typeset && images && stillsIn) {
     document.fonts.ready.then(() => { status.ready = true; });
   } else setTimeout(checkReady, 100);
 }
