@@ -116,9 +116,10 @@ def _plotter(size):
         st["lobe"] = pl.add_mesh(dummy, scalars="value", cmap="viridis", smooth_shading=True,
                                  show_scalar_bar=True, scalar_bar_args=dict(
                                      title="value", vertical=False, position_x=0.2, position_y=0.02,
-                                     height=0.2, width=0.6, n_labels=3, fmt="%.2g", title_font_size=tp,
+                                     height=0.27, width=0.6, n_labels=3, fmt="%.2g", title_font_size=tp,
                                      label_font_size=tp, color="white", unconstrained_font_size=True))
         st["bar"] = next(iter(pl.scalar_bars.values()))
+        st["bar"].SetVerticalTitleSeparation(int(tp * 0.4))  # the bar's title clear of its labels
         st["disc"] = pl.add_mesh(pv.Disc(inner=0.0, outer=1.15, r_res=1, c_res=64), color=(0.5, 0.5, 0.55),
                                  opacity=0.35, show_scalar_bar=False)
         st["arrows"] = {k: pl.add_mesh(pv.Arrow(), color=c, show_scalar_bar=False) for k, c in ARROWS.items()}
@@ -134,6 +135,7 @@ def _plotter(size):
         st["text"].GetTextProperty().SetFontSize(tp)
         for prop in (st["bar"].GetTitleTextProperty(), st["bar"].GetLabelTextProperty()):
             prop.SetFontSize(tp)
+        st["bar"].SetVerticalTitleSeparation(int(tp * 0.4))
     return st
 
 

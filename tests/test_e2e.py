@@ -420,6 +420,9 @@ def test_every_declared_view_has_a_label(server, chromium):
     assert declared <= set(VIEWS)
     assert [v for v in VIEWS if not labels.get(v)] == []
     assert labels["n_dot_l"] == "n\u00b7l"
+    # and every false-colour view (all but the normals, shown as colours) says what its scale shows
+    quantity = page.evaluate("import('/static/colorscale.js').then(m => m.QUANTITY)")
+    assert [v for v in VIEWS if v not in ("normal", "tangent_normal") and not quantity.get(v)] == []
     page.goto(f"{server}/#/reflectance-equation", wait_until="domcontentloaded")
     wait_painted(page, "reflectance-equation")
     shown = page.evaluate("[...document.querySelectorAll('#reflectance-equation button.term')].map(b => [b.dataset.view, b.textContent])")

@@ -15,6 +15,7 @@ export const QUANTITY = {
   D: "D (1/sr)", G1_l: "G1(l) (unitless)", G1_v: "G1(v) (unitless)", G: "G (unitless)",
   F: "luminance of F (unitless)", specular: "luminance of specular fᵣ (1/sr)",
   diffuse: "luminance of diffuse fᵣ (1/sr)", full: "luminance of Lₒ (I/d², d in ball radii)",
+  n_dot_l: "n\u00b7l, cosine factor (unitless)", kd: "luminance of k_d (unitless)",
 };
 
 export class ColorScale {

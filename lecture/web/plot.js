@@ -13,6 +13,7 @@
 (() => {
   "use strict";
   const MIN_TEXT_PX = 14;
+  const SLIDE_TEXT_PX = 21;  // slide px (the 1920x1080 layout): 14 px on screen at 1280x720
   const BG = "#16171a", FG = "#e8e8e8", MUTED = "#b9bcc2", GRID = "rgba(255,255,255,0.13)";
   const PALETTE = ["#ffd166", "#4cc9f0", "#f72585", "#80ed99", "#ff9f1c", "#c77dff"];
   const CHANNEL = { R: "#ff6b6b", G: "#51cf66", B: "#5c9dff" };  // channels of a coloured value, on the dark page
@@ -33,8 +34,10 @@
     let s = w > 0 && r.width > 0 ? r.width / w : 1;
     if (!(s > 0.05 && s < 20)) s = 1;
     const dpr = window.devicePixelRatio || 1;
-    // integer CSS px (uPlot scales "Npx" fonts by its pixel ratio) that are >= MIN_TEXT_PX on screen
-    const px = (min) => Math.ceil((min - 1e-6) / s);
+    // integer CSS px (uPlot scales "Npx" fonts by its pixel ratio) that are >= MIN_TEXT_PX on screen,
+    // and no smaller than SLIDE_TEXT_PX of the slide: on a larger screen the text grows with the slide
+    // (the layout is the same at every size, so its legends fit as they fit at 1280x720)
+    const px = (min) => Math.max(Math.ceil((min - 1e-6) / s), min === MIN_TEXT_PX ? SLIDE_TEXT_PX : SLIDE_TEXT_PX + 1);
     return { s, dpr, ratio: dpr * s, tick: px(MIN_TEXT_PX), label: px(MIN_TEXT_PX + 1) };
   }
   const font = (px, weight = "") => `${weight ? weight + " " : ""}${px}px sans-serif`;
@@ -247,7 +250,9 @@
     Object.assign(host.style, { left: canvas.offsetLeft + "px", top: canvas.offsetTop + "px", width: W + "px", height: H + "px",
       transform: `scale(${1 / outer.s})`, transformOrigin: "0 0" });
     const inner = innerScale(st);  // 1, unless the page zooms in a way a transform cannot undo
-    const sc = { s: inner, dpr: outer.dpr, ratio: outer.dpr, tick: Math.ceil(MIN_TEXT_PX / inner), label: Math.ceil((MIN_TEXT_PX + 1) / inner) };
+    const onScreen = (min) => Math.max(min, Math.round((min === MIN_TEXT_PX ? SLIDE_TEXT_PX : SLIDE_TEXT_PX + 1) * outer.s));
+    const sc = { s: inner, dpr: outer.dpr, ratio: outer.dpr, tick: Math.ceil((onScreen(MIN_TEXT_PX) - 1e-6) / inner),
+      label: Math.ceil((onScreen(MIN_TEXT_PX + 1) - 1e-6) / inner) };
     host.style.setProperty("--plot-text", sc.tick + "px");
     // the readout under the plot is in the slide's scale
     if (canvas.parentElement) canvas.parentElement.style.setProperty("--plot-text", outer.tick + "px");
