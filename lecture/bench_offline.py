@@ -4,7 +4,8 @@
   every still rendered and loaded, PDF written); handout_with_server_start_s includes starting
   the server as the README does; handout_pages must equal the number of slides.
 - static_build_s, static_mb: `pbr-lecture static` of the whole deck (every state rendered through
-  the workers, data scripts written, modules bundled); static_states, static_files beside them.
+  the workers, data scripts written, modules bundled); static_states, static_files beside them,
+  static_render_s (the part spent rendering), offline_load_before/after (the machine's load).
 
 Each is one run (a whole-deck build takes a minute or more); the baseline in the same run is
 figures_total_s (`pbr-lecture figures`, the whole deck), measured by the figures section just
@@ -18,8 +19,10 @@ from pathlib import Path
 
 
 def bench_offline(results: dict):
+    import os
     from . import handout, static
     from .e2e import served
+    results["offline_load_before"] = round(os.getloadavg()[0], 2)  # the shared machine's load, 1 min
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
         with served() as url:
@@ -34,6 +37,8 @@ def bench_offline(results: dict):
         t0 = time.perf_counter()
         s = static.build(Path(d) / "static", progress=False)
         results["static_build_s"] = time.perf_counter() - t0
+        results["static_render_s"] = s["render_s"]  # of which rendering (frames, plots, lobes in the workers)
+        results["offline_load_after"] = round(os.getloadavg()[0], 2)
         results["static_mb"] = s["bytes"] / 1e6
         results["static_states"] = s["states"]
         results["static_files"] = s["files"]

@@ -152,7 +152,20 @@ def plots_default():
     return validate({})
 
 
+_ARROWS: dict = {}
+
+
 def _arrow(direction, start=0.0, end=1.3):
+    """An arrow's mesh; the same arrow again is the same (unchanged) mesh, made once."""
+    key = (tuple(float(c) for c in direction), float(start), float(end))
+    if key not in _ARROWS:
+        if len(_ARROWS) > 256:
+            _ARROWS.clear()
+        _ARROWS[key] = _make_arrow(direction, start, end)
+    return _ARROWS[key]
+
+
+def _make_arrow(direction, start=0.0, end=1.3):
     d = np.asarray(direction, float)
     L = end - start
     return _pv().Arrow(start=tuple(d * start), direction=tuple(d), tip_length=0.12 * 1.3 / L,
@@ -175,7 +188,7 @@ def render_lobe(P, *, size=(512, 512), term=None, overlay=(), azimuth=0.0, eleva
                 cos_weighted=False, log=False, resolution=64) -> bytes:
     """The lobe of ``term`` (default P['view']; 'full' = f_r) as PNG or JPEG bytes. ``overlay``:
     further parameter sets drawn as wireframes in other colours, on the same radial scale."""
-    if fmt not in FORMATS:
+    if fmt not in FORMATS and fmt != "rgb":  # rgb: the pixels themselves (the static copy encodes them)
         raise plots.PlotError(f"fmt={fmt!r} is not a known format: allowed {', '.join(FORMATS)}")
     size = (int(size[0]), int(size[1]))
     st = _plotter(size)
@@ -230,7 +243,7 @@ def render_lobe(P, *, size=(512, 512), term=None, overlay=(), azimuth=0.0, eleva
     pl.render()
     img = pl.screenshot(return_img=True)
     st["pick"] = _pick_points(pl, mesh.points, dirs, values, size)
-    return encode(img, fmt)
+    return np.ascontiguousarray(img[..., :3]) if fmt == "rgb" else encode(img, fmt)
 
 
 def last_pick() -> list:

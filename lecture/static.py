@@ -172,22 +172,20 @@ def job_states(tasks: list) -> list:
         if C is not None:
             cm, cd = _frame(C, COMPARE_SIZE)
             r["ch"], r["cb"] = cm, cd
-        r["plots"] = {k: json.loads(jobs.job_plot(k, P, {})) for k in kinds}  # JSON text from the job
+        # JSON text from the job, to fewer digits here (in parallel, not in the main process)
+        r["plots"] = {k: rounded(json.loads(jobs.job_plot(k, P, {}))) for k in kinds}
         out.append(r)
     return out
 
 
 def job_lobes(tasks: list) -> list:
     """In the lobe worker: [(index, P)] -> JPEG lobe and a subset of its pick points."""
-    import io
-    import numpy as np
     import simplejpeg
-    from PIL import Image
-    from . import jobs
+    from . import lobe
     out = []
     for i, P in tasks:
-        png, pick = jobs.job_lobe(P, dict(LOBE_OPTIONS))
-        img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB"))
+        img = lobe.render_lobe(P, **LOBE_OPTIONS, fmt="rgb")  # the server's lobe job, its pixels unencoded
+        pick = lobe.last_pick()
         data = simplejpeg.encode_jpeg(img, quality=QUALITY, colorspace="RGB", colorsubsampling="420")
         if len(pick) > PICK_POINTS:
             pick = [pick[int(k * (len(pick) - 1) / (PICK_POINTS - 1))] for k in range(PICK_POINTS)]
@@ -202,26 +200,49 @@ def job_still(view: str, P: dict, size: int) -> bytes:
 
 
 # -- plot data: fewer digits, repeated parts once ----------------------------------------------------
+def _round(v: float):
+    return float(f"{v:.{SIG_DIGITS}g}") if math.isfinite(v) else None
+
+
 def rounded(o):
     if isinstance(o, float):
-        if not math.isfinite(o):
-            return None
-        return float(f"{o:.{SIG_DIGITS}g}")
+        return _round(o)
     if isinstance(o, dict):
         return {k: rounded(v) for k, v in o.items()}
     if isinstance(o, (list, tuple)):
+        if all(type(v) is float for v in o):  # the common case: a curve's values
+            return [_round(v) for v in o]
         return [rounded(v) for v in o]
     return o
+
+
+def _texts(o, memo: dict) -> str:
+    """json.dumps(o, sort_keys=True) of ``o``, built from its parts' texts: each sub-value (a dict
+    or list) is encoded once and its text kept in ``memo`` (by id) for share()."""
+    if isinstance(o, dict):
+        t = "{" + ", ".join(json.dumps(k) + ": " + _texts(o[k], memo) for k in sorted(o)) + "}"
+    elif isinstance(o, list):
+        if any(isinstance(v, (dict, list)) for v in o):
+            t = "[" + ", ".join(_texts(v, memo) for v in o) + "]"
+        else:
+            t = json.dumps(o)
+    else:
+        return json.dumps(o)
+    memo[id(o)] = t
+    return t
 
 
 def share(values: list) -> tuple[list, list]:
     """Sub-values (lists, objects) that occur more than once across ``values`` and are longer than
     SHARED_MIN characters of JSON are stored once in a table and referenced as {"$ref": n}."""
+    memo: dict[int, str] = {}
+    for v in values:
+        _texts(v, memo)
     counts: dict[str, int] = {}
 
     def count(o):
         if isinstance(o, (dict, list)):
-            s = json.dumps(o, sort_keys=True)
+            s = memo[id(o)]
             if len(s) >= SHARED_MIN:
                 counts[s] = counts.get(s, 0) + 1
             for v in (o.values() if isinstance(o, dict) else o):
@@ -233,7 +254,7 @@ def share(values: list) -> tuple[list, list]:
 
     def sub(o):
         if isinstance(o, (dict, list)):
-            s = json.dumps(o, sort_keys=True)
+            s = memo[id(o)]
             if counts.get(s, 0) > 1:
                 if s not in index:
                     index[s] = len(table)
@@ -427,6 +448,7 @@ def build(out: Path | str, only: list[str] | None = None, steps: int = STEPS, jo
         if lp:
             lp.shutdown(wait=True, cancel_futures=True)
 
+    t_rendered = time.perf_counter()
     # write
     if out.exists():
         shutil.rmtree(out)
@@ -466,7 +488,7 @@ def build(out: Path | str, only: list[str] | None = None, steps: int = STEPS, jo
                 e["c"], e["ch"] = image(fr["cb"]), fr["ch"]
             if fr["plots"]:
                 e["plots"] = len(plot_values)
-                plot_values.append(rounded(fr["plots"]))
+                plot_values.append(fr["plots"])  # rounded by the worker
             if i in r["lobes"]:
                 lb = r["lobes"][i]
                 e["lobe"], e["pick"] = image(lb["b"]), lb["pick"]
@@ -486,4 +508,4 @@ def build(out: Path | str, only: list[str] | None = None, steps: int = STEPS, jo
     files = sorted(f for f in out.rglob("*") if f.is_file())
     size = sum(f.stat().st_size for f in files)
     return {"files": len(files), "bytes": size, "states": n_states, "demos": len(demos),
-            "seconds": time.perf_counter() - t0}
+            "seconds": time.perf_counter() - t0, "render_s": t_rendered - t0}

@@ -122,3 +122,23 @@ def test_bad_arguments_are_named(capsys):
     with pytest.raises(SystemExit):
         cli.main(["static", "--steps", "1"])
     assert "--steps 1 is out of range: allowed 2 to 101" in capsys.readouterr().err
+
+
+def test_plot_data_shares_repeated_parts_and_resolves_back():
+    """share(): a long sub-value that occurs in several states is stored once and referenced;
+    resolving the references gives the values back exactly; short or unique parts stay inline."""
+    curve = [round(0.001 * i, 5) for i in range(200)]           # long (> SHARED_MIN characters)
+    values = [{"curve_D": {"x": curve, "series": [{"y": [float(i), 2.5], "label": "D"}]}} for i in range(3)]
+    values.append({"curve_D": {"x": [1.0, 2.0], "series": []}})
+    out, table = static.share(values)
+    assert out[0]["curve_D"]["x"] == {"$ref": 0} == out[2]["curve_D"]["x"] and len(table) == 1
+    assert out[3]["curve_D"]["x"] == [1.0, 2.0] and out[1]["curve_D"]["series"][0]["y"] == [1.0, 2.5]
+
+    def resolve(o):
+        if isinstance(o, dict):
+            return resolve(table[o["$ref"]]) if set(o) == {"$ref"} else {k: resolve(v) for k, v in o.items()}
+        return [resolve(v) for v in o] if isinstance(o, list) else o
+    assert [resolve(v) for v in out] == values
+    memo = {}
+    assert static._texts(values[0], memo) == json.dumps(values[0], sort_keys=True)
+    assert static.rounded({"a": [0.123456789, float("nan"), 3], "b": (1.0000049,)}) == {"a": [0.12346, None, 3], "b": [1.0]}
