@@ -147,7 +147,7 @@ export class StaticTransport extends EventTarget {
     // which parameter moved since this demo's last frame: the state shown keeps it
     const prev = this.previous[view] ? this.snap(d, this.previous[view]) : {};
     if (track) this.previous[view] = { ...params };
-    if (exact !== undefined) { if (track) this.note(view, null); return exact; }
+    if (exact !== undefined) { if (track) this.note(view, null, null, this.snapped(d, params)); return exact; }
     const moved = Object.keys({ ...set, ...prev }).filter((k) => !same(set[k], prev[k]));
     let best = 0, bestCost = Infinity;
     d.states.forEach((s, i) => {
@@ -167,16 +167,32 @@ export class StaticTransport extends EventTarget {
     return best;
   }
 
+  // the values asked for that are shown at a step nearby: "roughness 0.37 at 0.38"
+  snapped(d, params) {
+    const out = [];
+    for (const [name, v] of Object.entries(params)) {
+      const steps = d.steps[name];
+      if (!steps) continue;
+      const at = typeof v === "number" && typeof steps[0] === "number" ? nearest(steps, v)
+        : Array.isArray(v) && Array.isArray(steps[0]) ? v.map((x, c) => nearest(steps[c], Number(x))) : v;
+      if (!same(at, v)) out.push(`${name} ${fmtValue(v)} at ${fmtValue(at)}`);
+    }
+    return out;
+  }
+
   // ---- what the page says ----
-  note(view, shown, asked) {
+  note(view, shown, asked, snapped = []) {
     const section = document.getElementById(view);
     const host = section && section.querySelector(".demo-host");
     if (!host) return;
     let el = host.querySelector(".static-note");
     if (!el) { el = document.createElement("div"); el.className = "static-note"; host.prepend(el); }
     const steps = this.config.steps || 33;
-    let text = `Precomputed copy (no server): each slider has ${steps} steps and a value between two snaps ` +
-      "to the nearest; one slider at a time from the slide's defaults, the presets and each term at its defaults.";
+    // short enough for one line at a readable size; the rest in its tooltip
+    let text = `Precomputed copy: ${steps} steps per slider, a value between two snaps to the nearest` +
+      (snapped.length ? ` (${snapped.join("; ")})` : "") + ".";
+    el.title = "No server: frames rendered ahead of time, one slider at a time from the slide's defaults, " +
+      "the presets and each term at its defaults.";
     if (shown) {
       const off = Object.keys(asked).filter((k) => !same(asked[k], shown[k]));
       const showing = Object.entries(shown).filter(([k]) => k !== "view").map(([k, v]) => `${k} ${fmtValue(v)}`);
@@ -189,9 +205,9 @@ export class StaticTransport extends EventTarget {
 }
 
 const CSS = `
-.static-note { font-size: 14px; line-height: 1.3; color: #b9b9b9; margin: 0 0 6px; max-width: 1180px; }
+.static-note { font-size: 22px; line-height: 1.25; color: #c4c4c4; margin: 0 0 6px; max-width: 1220px; }
 .static-note.approx { color: #ffd166; }
-html.pbr-static .demo button.export, html.pbr-static .demo .probe { display: none; }
+html.pbr-static .demo button.export, html.pbr-static .probe { display: none; }  /* no per-pixel readout */
 html.pbr-static .static-badge { position: fixed; bottom: 6px; left: 10px; z-index: 40; font: 13px sans-serif;
   color: #ddd; background: #2a2c31cc; border: 1px solid #555; border-radius: 4px; padding: 2px 8px; }
 html.print-pdf .static-badge { display: none; }`;
