@@ -28,6 +28,7 @@ export class Maths {
       const tex = el.textContent;
       try {
         katex.render(tex, el, { displayMode: el.classList.contains("block"), throwOnError: true });
+        if (!el.classList.contains("block")) Maths.glue(el);
       } catch (e) {
         el.classList.add("math-error");
         console.error("KaTeX could not render", JSON.stringify(tex), e.message);
@@ -42,6 +43,20 @@ export class Maths {
       this.fit(this.current());
       this.stats.mathDone = true;
     }, 0));
+  }
+  // an inline formula keeps the bracket before it and the bracket or punctuation after it on its
+  // line: "(" never ends a line with the formula on the next
+  static glue(el) {
+    const prev = el.previousSibling, next = el.nextSibling;
+    const lead = prev && prev.nodeType === 3 ? /[(\[\u201c"]$/.exec(prev.nodeValue) : null;
+    const trail = next && next.nodeType === 3 ? /^[)\].,;:!?\u201d"]+/.exec(next.nodeValue) : null;
+    if (!lead && !trail) return;
+    const wrap = document.createElement("span");
+    wrap.className = "math-glue";
+    el.before(wrap);
+    if (lead) { prev.nodeValue = prev.nodeValue.slice(0, -1); wrap.append(lead[0]); }
+    wrap.append(el);
+    if (trail) { next.nodeValue = next.nodeValue.slice(trail[0].length); wrap.append(trail[0]); }
   }
   // a display formula wider than its column is scaled down to fit (measured when shown)
   fit(root) {
