@@ -458,6 +458,14 @@ def test_ab_mode_state_is_in_the_link(server, chromium):
     assert page.input_value(f"#{DEMO} select[name=ab-b-tonemap]") == "reinhard"
     assert page.input_value(f"#{DEMO} select[name=ab-a-g_model]") == "smith_correlated"
     assert "reinhard" in page.evaluate(f"document.querySelector('#{DEMO} .ab-panel figcaption:nth-of-type(1), #{DEMO} .ab-panel').textContent")
+    # hovering A reads A, B and |A - B| at that pixel; the readout fits the slide while it shows
+    box = page.locator(f"#{DEMO} canvas.ab-a").bounding_box()
+    page.mouse.move(box["x"] + box["width"] * 0.55, box["y"] + box["height"] * 0.45)
+    page.wait_for_function(f"document.querySelector('#{DEMO} .ab-probe table') !== null", timeout=15000)
+    layout = page.evaluate("__pbrLayoutReport()")
+    assert layout["overflow"] == [] and layout["clipped"] == [], layout
+    page.mouse.move(5, 5)
+    page.wait_for_function(f"document.querySelector('#{DEMO} .ab-probe table') === null", timeout=5000)
     # closing it again takes it out of the link
     page.click(f"#{DEMO} button.ab-toggle")
     page.wait_for_function(f"!location.search.includes('{DEMO}.ab=')", timeout=10000)

@@ -33,10 +33,14 @@ const STYLE = `
 .ab-bar canvas { width: 180px; height: 10px; border: 1px solid #555; box-sizing: border-box; }
 .ab-bar .ab-ticks { display: flex; justify-content: space-between; font-variant-numeric: tabular-nums; white-space: nowrap; }
 .ab-stats { font-variant-numeric: tabular-nums; color: #eee; max-width: 560px; line-height: 1.25; }
-.ab-probe { min-height: 2em; color: #bbb; }
-.ab-probe[hidden] { display: none; }
-.reveal .demo .ab-probe table { margin: 0; border-collapse: collapse; }
-.reveal .demo .ab-probe th, .reveal .demo .ab-probe td { padding: 0 5px; border: none; font-variant-numeric: tabular-nums; text-align: right; }
+.ab-probe { color: #bbb; }
+.ab-probe[hidden], .ab-probe:empty { display: none; }
+.reveal .ab-probe table { margin: 0; border-collapse: collapse; }
+.reveal .ab-probe th, .reveal .ab-probe td { padding: 0 6px 0 0; border: none; font-variant-numeric: tabular-nums; text-align: right; line-height: 1.2; }
+.reveal .ab-probe th { color: #999; font-weight: normal; }
+/* like the pixel readout: over the foot of the text column while it shows */
+.reveal .side > .ab-probe:has(table) { position: absolute; left: 0; right: 0; bottom: 0; z-index: 2; padding-top: 10px;
+  background: #191919; box-shadow: 0 -8px 12px #191919; }
 .ab-settings { display: flex; flex-direction: column; gap: 6px; min-width: 0; }
 .ab-settings[hidden] { display: none; }
 .reveal .demo table.ab-conv { border-collapse: collapse; margin: 0; }
@@ -95,7 +99,7 @@ export class ABPane {
     this.bar = h("canvas", { width: 256, height: 10 });
     this.ticks = h("div", { class: "ab-ticks" });
     this.stats = h("div", { class: "ab-stats" }, "");
-    this.probe = h("div", { class: "ab-probe" }, "hover A, B or the difference to read a pixel");
+    this.probe = h("div", { class: "ab-probe" });  // empty (not shown) until a pixel of A, B or |A - B| is hovered
     this.table = h("table", { class: "ab-conv" });
     this.presetBox = h("div", { class: "ab-presets" });
     for (const side of ["a", "b"]) {
@@ -123,13 +127,14 @@ export class ABPane {
     this.buildTable();
     for (const c of this.canvases) {
       c.addEventListener("mousemove", (e) => this.at(e, c));
-      c.addEventListener("mouseleave", () => { this.probeSeq = null; });
+      c.addEventListener("mouseleave", () => { this.probeSeq = null; this.probe.replaceChildren(); });
     }
   }
 
   // ---- the pane's seam ----
   setVisible(v, user = false) {
     this.visible = !!v; this.el.hidden = !v; this.probe.hidden = !v;
+    if (this.demo.probe && this.demo.probe.setIdle) this.demo.probe.setIdle(v ? "hover the ball, A, B or |A \u2212 B| to read a pixel" : null);
     this.toggle.classList.toggle("active", this.visible);
     const root = this.demo.host && this.demo.host.querySelector(".demo");
     if (root) root.classList.toggle("ab-on", this.visible);

@@ -11,9 +11,16 @@ const COUPLING = { none: "none (k_d = 1)", one_minus_f: "1 \u2212 F(h\u00b7v)", 
 export class Probe {
   constructor(demo, canvas) {
     this.demo = demo; this.canvas = canvas;
+    this.idle = IDLE;
     this.el = h("div", { class: "probe" }, IDLE);
     this.onMove = (e) => this.at(e);
-    this.onLeave = () => (this.el.textContent = IDLE);
+    this.onLeave = () => (this.el.textContent = this.idle);
+  }
+  // the line shown while no pixel is read (the A/B mode names its images too); null: the default
+  setIdle(text) {
+    const was = this.idle;
+    this.idle = text || IDLE;
+    if (this.el.textContent === was) this.el.textContent = this.idle;
   }
   bind() { this.canvas.addEventListener("mousemove", this.onMove); this.canvas.addEventListener("mouseleave", this.onLeave); }
   unbind() { this.canvas.removeEventListener("mousemove", this.onMove); this.canvas.removeEventListener("mouseleave", this.onLeave); }

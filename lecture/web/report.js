@@ -146,7 +146,7 @@ export function layoutReport(root = Reveal.getCurrentSlide()) {
     if (!visible(el)) continue;
     const rl = el.getBoundingClientRect();
     for (const [n, t] of textNodes(root)) {
-      if (el.contains(t)) continue;
+      if (el.contains(t) || t.closest(".probe, .ab-probe")) continue;  // a pixel readout lies over the column's foot while it shows
       const range = document.createRange();
       range.selectNodeContents(n);
       if ([...range.getClientRects()].some((r) => overlap(r, rl) > 2)) { out.overlaps.push(`${describe(el)} over ${describe(t)} "${n.nodeValue.trim().slice(0, 30)}"`); break; }
