@@ -480,3 +480,29 @@ def test_ab_mode_state_is_in_the_link(server, chromium):
     assert page.input_value(f"#{DEMO} select[name=ab-b-tonemap]") != "sepia"
     assert page.is_visible(f"#{DEMO} .ab-panel")
     page.close()
+
+
+def test_ab_mode_fits_on_every_demo(server, chromium):
+    """The A/B mode opened on every demo (from the link) at 1280x720: its panel, the slide's controls
+    and the study panel fit (a column of many controls scrolls), and no text is under 14 px."""
+    ids = [s.id for s in load_deck() if s.demo is not None]
+    page = chromium.new_page(viewport={"width": 1280, "height": 720})
+    problems = watch(page)
+    page.goto(f"{server}/?{'&'.join(f'{i}.ab=on' for i in ids)}#/{ids[0]}", wait_until="domcontentloaded")
+    page.wait_for_function("window.Reveal && Reveal.isReady()")
+    page.evaluate("Reveal.configure({transition: 'none', backgroundTransition: 'none'})")
+    page.wait_for_function("window.__pbrStats.mathDone === true", timeout=20000)
+    failures = []
+    for sid in ids:
+        page.evaluate(f"Reveal.slide(...Object.values(Reveal.getIndices(document.getElementById('{sid}'))))")
+        page.wait_for_function(f"(() => {{ const p = document.querySelector('#{sid} .ab-panel'); return p && !p.hidden && p.dataset.painted; }})()",
+                               timeout=30000)
+        page.evaluate("new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))")
+        failures += [f"{sid} (A/B open): {kind}: {x}" for kind, items in page.evaluate("__pbrLayoutReport()").items() for x in items]
+        text = page.evaluate("__pbrTextReport()")
+        if text["min_px"] < 14:
+            failures.append(f"{sid} (A/B open): {text['min_px']} px '{text['text']}' ({text['where']})")
+    page.screenshot(path=str(ART / "visual-1280x720-ab-last.png"))
+    assert not failures, "\n".join(failures[:30])
+    assert problems == [], problems
+    page.close()

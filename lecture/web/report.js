@@ -141,10 +141,20 @@ export function layoutReport(root = Reveal.getCurrentSlide()) {
   for (const el of root.querySelectorAll(".look")) {
     if (visible(el) && el.scrollHeight > el.clientHeight + 2) out.clipped.push(`${describe(el)} scrolls: its text is cut (${el.scrollHeight} px in ${el.clientHeight})`);
   }
+  // the part of a box on screen: inside every box around it that clips or scrolls
+  const shown = (el, r0 = el.getBoundingClientRect()) => {
+    let r = { left: r0.left, right: r0.right, top: r0.top, bottom: r0.bottom };
+    for (let a = el.parentElement; a && a !== document.body; a = a.parentElement) {
+      if (!(clipsContent(a) || scrolls(a))) continue;
+      const b = a.getBoundingClientRect();
+      r = { left: Math.max(r.left, b.left), right: Math.min(r.right, b.right), top: Math.max(r.top, b.top), bottom: Math.min(r.bottom, b.bottom) };
+    }
+    return r;
+  };
   // ... and lies over no other text (a caption it squeezed, say)
   for (const el of root.querySelectorAll(".look")) {
     if (!visible(el)) continue;
-    const rl = el.getBoundingClientRect();
+    const rl = shown(el);
     for (const [n, t] of textNodes(root)) {
       if (el.contains(t) || t.closest(".probe, .ab-probe")) continue;  // a pixel readout lies over the column's foot while it shows
       const range = document.createRange();
@@ -178,7 +188,7 @@ export function layoutReport(root = Reveal.getCurrentSlide()) {
     for (const [n, el] of textNodes(root)) {
       const range = document.createRange();
       range.selectNodeContents(n);
-      if ([...range.getClientRects()].some((r) => overlap(r, rn) > 2)) { out.overlaps.push(`slide number over ${describe(el)} "${n.nodeValue.trim().slice(0, 30)}"`); break; }
+      if ([...range.getClientRects()].some((r) => overlap(shown(el, r), rn) > 2)) { out.overlaps.push(`slide number over ${describe(el)} "${n.nodeValue.trim().slice(0, 30)}"`); break; }
     }
   }
   const images = [...root.querySelectorAll("canvas.frame, img.frame, canvas.plot")].filter(visible);

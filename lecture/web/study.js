@@ -148,7 +148,10 @@ export class Study {
         if (form === "names" && (!best || o < best.o)) best = { box, o };
       }
     }
-    put(best.box);
+    // the A/B mode open: its column of controls scrolls (deck.css), and the panel goes at its foot
+    const controls = boxes[1];
+    if (demo.host.querySelector(".demo.ab-on")) { panel.classList.remove("names"); panel.classList.add("compact"); put(controls); }
+    else put(best.box);
     demo.lookPlaced = true;
   }
 }
