@@ -433,7 +433,7 @@ class Session(Client):
     def error(self, message: str, msg: dict | None = None):
         out = {"type": "error", "message": message}
         if isinstance(msg, dict):
-            for k in ("view", "seq", "type", "plot"):
+            for k in ("view", "seq", "type", "plot", "slot"):  # slot: whose frame (a pane's or the main one)
                 if k in msg and isinstance(msg[k], (str, int)) and not isinstance(msg[k], bool):
                     out["request_" + k if k == "type" else k] = msg[k] if not isinstance(msg[k], str) else msg[k][:64]
         self.errors.append(json.dumps(out))

@@ -226,9 +226,15 @@ def test_presets_set_every_slider_they_name(server, chromium):
     wait_painted(page, demo.id)
     gold = next(p for p in demo.demo.presets if p["label"].lower().startswith("gold"))
     page.click(f"#{demo.id} button.preset:text-is('{gold['label']}')")
-    page.wait_for_function(
-        "d => { const x = window.__pbrDemos.get(d); return x.inFlight === null && !x.dirty &&"
-        " Number(x.canvas.dataset.painted) === x.seq && x.canvas.width === x.frameSize(); }", arg=demo.id, timeout=15000)
+    try:
+        page.wait_for_function(
+            "d => { const x = window.__pbrDemos.get(d); return x.inFlight === null && !x.dirty &&"
+            " Number(x.canvas.dataset.painted) === x.seq && x.canvas.width === x.frameSize(); }", arg=demo.id, timeout=15000)
+    except Exception as e:  # say what the demo waits for (a frame in flight, one never painted, a size)
+        state = page.evaluate("d => { const x = window.__pbrDemos.get(d); return {inFlight: x.inFlight, dirty: x.dirty,"
+                              " painted: x.canvas.dataset.painted, seq: x.seq, width: x.canvas.width, frameSize: x.frameSize(),"
+                              " open: x.transport.open, errors: window.__pbrDeck.stats.errors.slice(-5)}; }", demo.id)
+        raise AssertionError(f"the preset's resting frame never settled: {state}; page problems: {problems}") from e
     for name, value in gold["set"].items():
         sel = f"#{demo.id} input[name={name}]"
         if isinstance(value, list):

@@ -113,6 +113,10 @@ def test_bad_messages_get_clear_errors_and_the_socket_lives(client):
             assert err["type"] == "error" and words in err["message"], (raw[:60], err)
         ws.send_bytes(b"\x00\x01")
         assert "binary" in text(ws)["message"]
+        # an error names whose frame it was (a pane's frames have seq numbers of their own)
+        ws.send_text(json.dumps({"type": "frame", "view": DEMO, "seq": 7, "slot": "compare", "params": {"roughness": 9}}))
+        err = text(ws)
+        assert (err["request_type"], err["seq"], err["slot"]) == ("frame", 7, "compare"), err
         # the same socket still serves, and so does another page's
         for sock in (ws, other):
             sock.send_text(json.dumps({"view": DEMO, "seq": 99, "size": 64, "params": {}}))

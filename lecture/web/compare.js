@@ -189,7 +189,7 @@ export class ABPane {
   }
   onReply(header) { if (header.type === "ab_probe") this.showProbe(header); }
   onError(header) {
-    if (header.seq === this.inFlight) { this.inFlight = null; this.stats.textContent = header.message; return true; }
+    if (header.request_type === "ab" && header.seq === this.inFlight) { this.inFlight = null; this.stats.textContent = header.message; return true; }
     return header.request_type === "ab_probe";
   }
   reset() { this.inFlight = null; }

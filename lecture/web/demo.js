@@ -234,10 +234,16 @@ export class Demo extends EventTarget {
   }
   onError(header) {
     for (const p of Object.values(this.panes)) if (p.onError(header)) return;
-    if (header.request_type === "frame" || header.request_type === undefined) {
+    if ((header.request_type === "frame" && (header.slot === undefined || header.slot === "main")) || header.request_type === undefined) {
+      const mine = header.seq === this.inFlight;
       this.inFlight = null;
       if (header.seq !== undefined) this.plots.refused(header.seq);
       if (this.dirty) this.requestFrame();
+      // a refused or failed resting frame (server load, a worker replaced) is asked again: the
+      // picture would otherwise stay behind the controls until the next input
+      else if (mine && /too many|worker|hung|died|shut down/i.test(header.message || "") && (this.retries = (this.retries || 0) + 1) <= 3) {
+        setTimeout(() => { if (this.inFlight === null && !this.dirty) this.requestFrame(); }, 200 * this.retries);
+      }
     }
     this.plots.onError(header);
   }
@@ -250,7 +256,7 @@ export class Demo extends EventTarget {
   async onFrame(header, payload) {
     const stats = this.stats, tArrive = performance.now();
     if (header.seq === this.inFlight) {
-      this.inFlight = null;
+      this.inFlight = null; this.retries = 0;
       stats.roundTrips = stats.roundTrips || [];
       if (stats.roundTrips.length < 5000) stats.roundTrips.push([performance.now() - this.sentAt, header.render_ms, header.server_ms]);
     }

@@ -45,6 +45,7 @@ export class FramePane {
     bmp.close();
     this.canvas.dataset.painted = header.seq;
   }
-  onError(header) { if (header.seq === this.inFlight) { this.inFlight = null; return true; } return false; }
+  // its own: its slot and seq (the main frame's seq numbers are another count: they can be equal)
+  onError(header) { if (header.slot === this.slot && header.seq === this.inFlight) { this.inFlight = null; return true; } return false; }
   reset() { this.inFlight = null; }
 }

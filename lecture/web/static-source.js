@@ -86,7 +86,7 @@ export class StaticTransport extends EventTarget {
 
   // ---- answers ----
   fail(msg, message) {
-    const header = { type: "error", view: msg.view, seq: msg.seq, request_type: msg.type, message };
+    const header = { type: "error", view: msg.view, seq: msg.seq, request_type: msg.type, slot: msg.slot, message };
     setTimeout(() => this.dispatchEvent(new CustomEvent("error", { detail: { header } })), 0);
   }
   reply(header, payload = null) {
