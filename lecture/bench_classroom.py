@@ -3,8 +3,8 @@ that do what the follower page does) against the server started as `make classro
 
 The presenter drags the GGX slide's roughness at 60 Hz: each input is one classroom update (and
 its own draft frame request, as the presenter's page sends). Each follower holds the classroom
-socket and a frame socket; on every state it is sent it asks for the frame of the lecturer's
-parameters, latest wins (one frame in flight, the newest state waiting), as the page does.
+socket and asks there for the lecturer's frames at its size, as the page does: the room pushes
+each state and then its frame (latest wins per follower).
 
 - classroom_<N>_followers_ms_p95: from a presenter input to the first frame at least that new at
   the last of the N followers (p50 beside it), over the drag.
@@ -53,62 +53,46 @@ def frame_renders(url: str) -> float | None:
 
 
 class Follower:
+    """What the follower page does: the classroom socket, on which it asks for the lecturer's
+    frames at its size (``{type: "frames", size}``); the room pushes each state and then its frame
+    (rendered once for the room), newest first, nothing to ask per state."""
+
     def __init__(self, ws_base: str):
         self.ws_base = ws_base
-        self.arrivals: list[tuple[int, float]] = []   # (frame seq, time)
-        self.sizes: list[tuple[int, int]] = []        # (frame seq, frame size)
+        self.arrivals: list[tuple[int, float]] = []   # (frame's state seq, time)
+        self.sizes: list[tuple[int, int]] = []        # (frame's state seq, frame size)
         self.state_times: list[tuple[int, float]] = []  # (state seq, time it arrived)
-        self.in_flight = False
-        self.pending = None                            # the newest state's (seq, params)
         self.states = 0
         self.ready = asyncio.Event()
 
     async def start(self):
         import websockets
         self.cls = await websockets.connect(self.ws_base + "/classroom/ws", max_size=1 << 22)
-        self.frames = await websockets.connect(self.ws_base + "/ws", max_size=1 << 22)
-        self.tasks = [asyncio.create_task(self._read_state()), asyncio.create_task(self._read_frames())]
+        await self.cls.send(json.dumps({"type": "frames", "size": DRAFT_SIZE}))
+        self.tasks = [asyncio.create_task(self._read())]
 
-    async def _read_state(self):
-        async for text in self.cls:
-            msg = json.loads(text)
+    async def _read(self):
+        async for data in self.cls:
+            now = time.perf_counter()
+            if isinstance(data, bytes):
+                n = struct.unpack("<I", data[:4])[0]
+                header = json.loads(data[4:4 + n])
+                if header.get("seq") is not None:
+                    self.arrivals.append((header["seq"], now))
+                    self.sizes.append((header["seq"], header.get("size", 0)))
+                continue
+            msg = json.loads(data)
             if msg["type"] != "state":
                 continue
             self.states += 1
             self.ready.set()
             if msg["seq"] is not None:
-                self.state_times.append((msg["seq"], time.perf_counter()))
-            d = msg["demos"].get(DEMO)
-            if d is None or msg["seq"] is None:
-                continue
-            self.pending = (msg["seq"], d["params"])
-            if not self.in_flight:
-                await self._request()
-
-    async def _request(self):
-        seq, params = self.pending
-        self.pending = None
-        self.in_flight = True
-        await self.frames.send(json.dumps({"type": "frame", "view": DEMO, "seq": seq, "size": DRAFT_SIZE,
-                                           "draft": True, "params": params}))
-
-    async def _read_frames(self):
-        async for data in self.frames:
-            if isinstance(data, str):
-                continue  # an error or a busy note: the next state asks again
-            n = struct.unpack("<I", data[:4])[0]
-            header = json.loads(data[4:4 + n])
-            self.arrivals.append((header["seq"], time.perf_counter()))
-            self.sizes.append((header["seq"], header.get("size", 0)))
-            self.in_flight = False
-            if self.pending is not None:
-                await self._request()
+                self.state_times.append((msg["seq"], now))
 
     async def close(self):
         for t in self.tasks:
             t.cancel()
-        for ws in (self.cls, self.frames):
-            await ws.close()
+        await self.cls.close()
 
 
 async def _drive(url: str, token: str, n: int, events: int, run: int = 0) -> dict:

@@ -10,14 +10,21 @@ audience's, without it. The state the room shares lives behind `ClassroomStore`:
     last changed
 
 Only the socket that showed the token may change it (`apply`); every socket is told the newest
-state (`subscribe`). Followers only sync state: they ask for frames through the normal `/ws` frame
-path, where the scheduler renders identical (params, size, quality) requests once and sends the
-same bytes to every waiter, so a room costs one render per state however many follow.
+state (`subscribe`). The frames of the lecturer's current demo are pushed (below) through the
+server's scheduler, which renders identical (params, size, quality) requests once and sends the
+same bytes to every waiter, so a room costs one render per state and size however many follow;
+any other frame a follower shows it asks for through the normal `/ws` frame path.
 
 Latest wins per follower: each follower socket has one sender task that, when woken, sends the
 difference between what that follower last received and the newest state; a follower whose
 connection is slow simply skips the states it could not take (never a backlog), and the
 presenter's `apply` never waits for any follower.
+
+Pushed frames: a follower may ask for the lecturer's frames on its classroom socket
+(``{type: "frames", size: N}``). Then the room itself asks the server for the frame of each new
+state of the lecturer's current demo, once per size (a draft of at most DRAFT_SIZE px while the
+state changes, the full size once it rests), and sends the same bytes to every following socket
+of that size right after the state: one message per state per follower, and nothing to ask.
 
 A Redis implementation for several server processes behind a load balancer (`make cluster`)
 plugs in as another `ClassroomStore`, with the same merge (`merge_update`):
@@ -46,6 +53,7 @@ import hmac
 import json
 import secrets
 import socket
+import struct
 import time
 from typing import Any, Callable
 
@@ -58,6 +66,10 @@ MAX_UI_BYTES = 8 * 1024          # one demo's page state (comparison shown, prob
 MAX_PINS_BYTES = 256 * 1024      # one demo's plot pins (plot data), as JSON
 MAX_MESSAGE = 1024 * 1024        # one classroom message
 COUNTS_EVERY_S = 0.25            # the presenter's follower counts are sent at most this often
+PUSH_DRAG_S = 0.12               # states closer than this: the lecturer drags, pushed frames are drafts
+PUSH_REST_S = 0.13               # this long after the last state, the full-size frame is pushed
+PUSH_DRAFT_SIZE = 320            # a pushed draft's largest size (the page's drafts are this size too)
+PUSH_SIZES = (64, 1024)          # the sizes a follower may ask for
 
 
 class ClassroomError(ValueError):
@@ -264,12 +276,14 @@ class WrongTokens:
 class Member:
     """One classroom socket: a follower (the default) or, once it showed the token, a presenter."""
 
-    def __init__(self, room: "Room", send_text: Callable, addr: str):
-        self.room, self.send_text, self.addr = room, send_text, addr
+    def __init__(self, room: "Room", send_text: Callable, addr: str, send_bytes: Callable | None = None):
+        self.room, self.send_text, self.addr, self.send_bytes = room, send_text, addr, send_bytes
         self.id = secrets.token_hex(8)
         self.role = "follower"
         self.status = "following"
         self.sent_version = -1          # -1: nothing sent yet (a late joiner gets everything)
+        self.push: int | None = None    # the size of the pushed frames it asked for (None: none)
+        self.sent_frame = -1            # the number of the last pushed frame it was sent
         self.wake = asyncio.Event()
         self.closed = False
         self.task: asyncio.Task | None = None
@@ -287,6 +301,12 @@ class Member:
                     text = self.room.delta_text(max(self.sent_version, 0))
                     self.sent_version = state["version"]
                     await self.send_text(text)
+                # then the newest pushed frame of its size, if newer than the one it has
+                if self.push and self.role != "presenter" and self.status == "following":
+                    f = self.room.frames.get(self.push)
+                    if f is not None and f[0] > self.sent_frame:
+                        self.sent_frame = f[0]
+                        await self.send_bytes(f[1])
                 if self.role == "presenter" and self.room.counts_text is not None:
                     await self.send_text(self.room.counts_text)
         except Exception:  # noqa: BLE001 - the socket went away; the endpoint closes the member
@@ -309,6 +329,13 @@ class Room:
         self.counts_text: str | None = None
         self._counts_task: asyncio.Task | None = None
         self._unsubscribe = None
+        # pushed frames: ``frame_source(view, params, size, draft, info)`` asks the server for a
+        # frame (latest wins per size) and later calls ``frame_ready(info, meta, data, busy)``
+        self.frame_source: Callable | None = None
+        self.frames: dict[int, tuple[int, bytes, int, bool]] = {}  # size -> (number, message, version, draft)
+        self._frame_no = 0
+        self._last_state_t = -1e9
+        self._rest = None
 
     async def start(self):
         self.state = await self.store.current()
@@ -321,8 +348,50 @@ class Room:
     # the state, as followers get it
     def on_state(self, state: dict):
         self.state = state
+        if self.frame_source is not None:
+            now = time.monotonic()
+            moving, self._last_state_t = now - self._last_state_t < PUSH_DRAG_S, now
+            self.push_frames(draft=moving)
+            if self._rest is not None:
+                self._rest.cancel()
+            if moving:  # the lecturer drags: the full-size frame once the state rests
+                self._rest = asyncio.get_running_loop().call_later(PUSH_REST_S, self.push_frames, False)
         for m in self.members.values():
             m.wake.set()
+
+    # pushed frames
+    def push_sizes(self) -> set[int]:
+        return {m.push for m in self.members.values()
+                if m.push and m.role != "presenter" and m.status == "following"}
+
+    def push_frames(self, draft: bool = False, sizes=None):
+        """Ask for the frame of the lecturer's current demo in the current state, for every size
+        a following socket asked for (or only ``sizes``)."""
+        slide = (self.state.get("slide") or {}).get("id")
+        entry = self.state["demos"].get(slide) if slide else None
+        if entry is None or self.frame_source is None:
+            return
+        info = {"type": "frame", "view": slide, "seq": self.state["seq"], "version": self.state["version"],
+                "slot": "main", "push": True}
+        for size in (sizes if sizes is not None else self.push_sizes()):
+            self.frame_source(slide, entry["params"], min(size, PUSH_DRAFT_SIZE) if draft else size, draft,
+                              {**info, "for": size, "draft": draft})
+
+    def frame_ready(self, info: dict, meta: dict, data: bytes, busy: bool):
+        """A pushed frame came back: one message for every follower of its size."""
+        size = info["for"]
+        cur = self.frames.get(size)
+        if cur is not None and (cur[2] > info["version"] or (cur[2] == info["version"] and not cur[3] and info["draft"])):
+            return  # an older state's frame, or a draft after its state's resting frame
+        h = json.dumps({**info, **meta, "busy": busy}, separators=(",", ":")).encode()
+        self._frame_no += 1
+        self.frames[size] = (self._frame_no, struct.pack("<I", len(h)) + h + data, info["version"], info["draft"])
+        wanted = self.push_sizes()
+        for k in [k for k in self.frames if k not in wanted]:
+            del self.frames[k]  # nobody takes that size any more
+        for m in self.members.values():
+            if m.push == size:
+                m.wake.set()
 
     def delta_text(self, since: int) -> str:
         """One JSON text per (version, since): followers that keep up share one serialisation."""
@@ -338,10 +407,10 @@ class Room:
         return isinstance(given, str) and hmac.compare_digest(given.encode(), self.token.encode())
 
     # members
-    async def join(self, send_text: Callable, addr: str) -> Member:
+    async def join(self, send_text: Callable, addr: str, send_bytes: Callable | None = None) -> Member:
         if self._unsubscribe is None:
             await self.start()
-        m = Member(self, send_text, addr)
+        m = Member(self, send_text, addr, send_bytes)
         self.members[m.id] = m
         await self.store.set_member(m.id, m.status)
         m.task = asyncio.create_task(m.run_sender())
@@ -393,6 +462,22 @@ class Room:
                 m.status = msg["status"]
                 await self.store.set_member(m.id, m.status)
                 self.counts_changed()
+                if m.status == "following" and m.push:
+                    self._push_to(m)
+            return None
+        if kind == "frames":
+            size = msg.get("size")
+            if size is not None and (isinstance(size, bool) or not isinstance(size, int)
+                                     or not PUSH_SIZES[0] <= size <= PUSH_SIZES[1]):
+                return {"type": "error", "request_type": "frames",
+                        "message": f"size={json.dumps(size)[:20]} is not allowed: an integer from {PUSH_SIZES[0]} "
+                                   f"to {PUSH_SIZES[1]}, or null for no pushed frames"}
+            if m.send_bytes is None:
+                return {"type": "error", "request_type": "frames", "message": "this socket cannot take frames"}
+            # a few sizes only (multiples of 64): each size is one render per state for the room
+            m.push = min(PUSH_SIZES[1], -(-size // 64) * 64) if size else None
+            if m.push:
+                self._push_to(m)
             return None
         if kind == "update":
             if m.role != "presenter":
@@ -405,7 +490,16 @@ class Room:
                 return {"type": "error", "request_type": "update", "message": str(e)}
             await self.store.apply(update)
             return None
-        return {"type": "error", "message": f"type={str(kind)[:20]!r} is not allowed: one of hello, status, update"}
+        return {"type": "error", "message": f"type={str(kind)[:20]!r} is not allowed: one of hello, status, update, frames"}
+
+    def _push_to(self, m: Member):
+        """A follower that starts taking frames gets the current one at once (a late joiner)."""
+        m.sent_frame = -1
+        f = self.frames.get(m.push)
+        if f is not None and f[2] == self.state["version"]:
+            m.wake.set()
+        else:
+            self.push_frames(sizes=[m.push])
 
     async def _hello(self, m: Member, msg: dict):
         if "token" not in msg:
@@ -484,7 +578,7 @@ def mount(app, room: Room, demos: Callable[[], dict], slide_ids: Callable[[], li
             return
         await ws.accept()
         addr = ws.client.host if ws.client else "?"
-        m = await room.join(ws.send_text, addr)
+        m = await room.join(ws.send_text, addr, ws.send_bytes)
         try:
             while True:
                 message = await ws.receive()

@@ -233,6 +233,7 @@ def create_app(render_workers: int | None = None, warm: bool = True, classroom=N
 
     if classroom is not None:  # `serve --classroom`: lecture.classroom's routes (state sync, QR)
         from .classroom import mount
+        classroom.frame_source = RoomFrames(scheduler, classroom).request
         mount(app, classroom, _demos, lambda: [s.id for s in load_deck(SLIDES_DIR)],
               origin_ok=lambda ws: _origin_allowed(ws.headers.get("origin"), ws.headers.get("host"), origins))
     return app
@@ -310,6 +311,34 @@ async def _http_job(scheduler: Scheduler, job: Job):
         raise HTTPException(503, str(e))
     finally:
         scheduler.remove(c)
+
+
+class RoomFrames(Client):
+    """The classroom's pushed frames (lecture.classroom.Room.push_frames): one request per
+    (lecturer state, size), latest wins per size, through the same scheduler as every page's
+    requests (an identical request in flight, e.g. the presenter's own, is rendered once); each
+    result goes back to the room, which sends the same bytes to every follower of that size."""
+
+    def __init__(self, scheduler: Scheduler, room):
+        super().__init__()
+        self.scheduler, self.room = scheduler, room
+        scheduler.add(self)
+
+    def request(self, view: str, params: dict, size: int, draft: bool, info: dict):
+        try:
+            P, pk = _validated(_demo(view), view, params)
+            quality = DRAFT_QUALITY if draft else FRAME_QUALITY
+            self.scheduler.submit(self, Job(("push", info["for"]), ("frame", pk, size, "jpeg", quality), "render",
+                                            jobs.job_frame, (P, size, "jpeg", quality), kind="frame", draft=draft,
+                                            info=info))
+        except (BadRequest, ParamError, SlideError, Refused) as e:
+            from .metrics import event
+            event("push_refused", level=30, view=view, reason=str(e)[:200])
+
+    def deliver(self, job: Job, result, error, busy: bool):
+        if error is None:
+            meta, data = result
+            self.room.frame_ready(job.info, meta, data, busy)
 
 
 class HeadAsGet:

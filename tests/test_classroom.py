@@ -31,7 +31,10 @@ def client(room):
 def recv(ws, kind):
     """The next message of this type (others, e.g. counts, are skipped)."""
     for _ in range(50):
-        msg = json.loads(ws.receive_text())
+        m = ws.receive()
+        if m.get("text") is None:
+            continue  # a pushed frame
+        msg = json.loads(m["text"])
         if msg["type"] == kind:
             return msg
     raise AssertionError(f"no {kind} message")
@@ -96,6 +99,62 @@ def test_presenter_update_reaches_followers_and_late_joiners(client):
             assert s3["slide"]["id"] == DEMO and s3["demos"][DEMO]["params"]["roughness"] == 0.21
             assert s3["pace"] == "student" and s3["base"] == 0
     p.send_text(json.dumps({"type": "update", "pace": "lecturer"}))
+    p.__exit__(None, None, None)
+
+
+def recv_frame(ws, tries=50):
+    """The next pushed frame on a classroom socket: (header, JPEG bytes); texts are skipped."""
+    import struct
+    for _ in range(tries):
+        m = ws.receive()
+        if m.get("bytes") is not None:
+            data = m["bytes"]
+            n = struct.unpack("<I", data[:4])[0]
+            return json.loads(data[4:4 + n]), data[4 + n:]
+        msg = json.loads(m["text"])
+        assert msg["type"] != "error", msg
+    raise AssertionError("no pushed frame")
+
+
+def test_followers_get_the_lecturers_frames_pushed_rendered_once(client):
+    """A follower that asks for frames ({type: frames, size}) gets, after each state, the frame of
+    the lecturer's current demo at its size (in steps of 64 px), the same bytes as every follower
+    of that size; a detached one gets none; a bad size is named."""
+    p = presenter(client)
+    with client.websocket_connect("/classroom/ws") as f1, client.websocket_connect("/classroom/ws") as f2:
+        recv(f1, "state"), recv(f2, "state")
+        f1.send_text(json.dumps({"type": "frames", "size": 5000}))
+        err = recv(f1, "error")
+        assert "size=5000 is not allowed: an integer from 64 to 1024" in err["message"], err
+        for f in (f1, f2):
+            f.send_text(json.dumps({"type": "frames", "size": 300}))
+        p.send_text(json.dumps({"type": "update", "seq": 41, "slide": {"id": DEMO, "h": 9, "v": 0, "f": -1},
+                                "demos": {DEMO: {"params": {"roughness": 0.33, "view": "full"}}}}))
+        (h1, jpg1), (h2, jpg2) = recv_frame(f1), recv_frame(f2)
+        while h1["seq"] != 41:
+            h1, jpg1 = recv_frame(f1)
+        while h2["seq"] != 41:
+            h2, jpg2 = recv_frame(f2)
+        assert h1["type"] == "frame" and h1["view"] == DEMO and h1["push"] is True and h1["size"] == 320
+        assert jpg1[:2] == b"\xff\xd8" and jpg1 == jpg2  # one render, the same bytes to both
+        # a detached follower is on its own: the next state comes, its frame does not
+        f2.send_text(json.dumps({"type": "status", "status": "detached"}))
+        time.sleep(0.2)
+        p.send_text(json.dumps({"type": "update", "seq": 42, "demos": {DEMO: {"params": {"roughness": 0.61, "view": "full"}}}}))
+        h1, _ = recv_frame(f1)
+        while h1["seq"] != 42:
+            h1, _ = recv_frame(f1)
+        s = recv(f2, "state")
+        while s["seq"] != 42:
+            s = recv(f2, "state")
+        f2.send_text(json.dumps({"type": "frames", "size": None}))
+        f2.send_text(json.dumps({"type": "status", "status": "following"}))
+        time.sleep(0.5)
+        p.send_text(json.dumps({"type": "update", "seq": 43, "demos": {DEMO: {"params": {"roughness": 0.7, "view": "full"}}}}))
+        s = recv(f2, "state")
+        while s["seq"] != 43:
+            s = recv(f2, "state")
+        assert s["demos"][DEMO]["params"]["roughness"] == 0.7  # states, and no frame asked for
     p.__exit__(None, None, None)
 
 

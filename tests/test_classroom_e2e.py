@@ -122,6 +122,10 @@ def test_presenter_drives_followers_detach_and_snap_back(room):
     after_a, after_b = pixels(page_a), pixels(page_b)
     assert np.abs(after_a - before).mean() > 2, "the follower's canvas did not change"
     assert np.abs(after_a - after_b).mean() < 1.0, "two followers show different frames of one state"
+    # the room pushed those frames (rendered once for the room): a follower asks for none itself
+    for p in (page_a, page_b):
+        assert p.evaluate("window.__pbrClassroom.stats.pushed") > 0, "no frame was pushed to a follower"
+        assert p.evaluate(f"window.__pbrDemos.get('{DEMO}').pushed") is True
     presenter.screenshot(path=str(ART / "classroom-presenter-ggx.png"))
     presenter.set_viewport_size({"width": 1280, "height": 720})
     presenter.wait_for_timeout(300)
@@ -139,6 +143,7 @@ def test_presenter_drives_followers_detach_and_snap_back(room):
     assert param(presenter, "roughness") == r and param(page_b, "roughness") == r
     assert np.abs(pixels(page_b) - after_b).mean() < 0.5
     assert np.abs(pixels(page_a) - after_a).mean() > 2
+    assert page_a.evaluate(f"window.__pbrDemos.get('{DEMO}').pushed") is False  # its own frames now
     assert page_a.is_visible(".classroom-rejoin")
     page_a.screenshot(path=str(ART / "classroom-follower-detached.png"))
     # the presenter's bar says how many follow and how many are on their own

@@ -4,8 +4,9 @@
 //   sessionStorage before anything read the URL): sends {type: "hello", token}, then an update on
 //   every change of the slide, a fragment, a demo (getState() of lecture/web/demo.js), the probed
 //   pixel, the pace; shows how many follow and how many are on their own (bar, speaker notes).
-//   follower (everyone else): applies the lecturer's state (Reveal.slide, demo.setState), renders
-//   through the ordinary frame path; a user change of a demo (its "change" event) or, when the
+//   follower (everyone else): applies the lecturer's state (Reveal.slide, demo.setState); the
+//   lecturer's current demo's frames are pushed on this socket (rendered once for the room), other
+//   demos render through the ordinary frame path; a user change of a demo (its "change" event) or, when the
 //   lecturer paces, a slide change of its own detaches it; the "Rejoin" button or the R key snaps
 //   back. In portrait on a phone the current slide is laid out for the screen (#pbr-phone).
 // The audience address and its QR code go on the title slide (and the speaker notes).
@@ -30,7 +31,8 @@ class Classroom {
     this.probe = {};          // presenter: demo id -> {u, v} or null
     this.seq = 0;
     this.counts = null;
-    this.stats = { states: 0, applied: 0, refused: [], sent: 0 };
+    this.stats = { states: 0, applied: 0, refused: [], sent: 0, pushed: 0 };
+    this.localAt = {};        // demo id -> [[lecturer version, the demo's own version once applied], ...]
     window.__pbrClassroom = this;
   }
 
@@ -66,8 +68,10 @@ class Classroom {
     ws.onopen = () => {
       if (this.token) ws.send(JSON.stringify({ type: "hello", token: this.token }));
       else if (this.detached) this.sendStatus();
+      this.pushSize = undefined; this.syncPush();  // a new socket: ask for the frames again
     };
-    ws.onmessage = (e) => this.onMessage(JSON.parse(e.data));
+    ws.binaryType = "arraybuffer";
+    ws.onmessage = (e) => (typeof e.data === "string" ? this.onMessage(JSON.parse(e.data)) : this.onPushed(e.data));
     ws.onclose = () => { this.ws = null; setTimeout(() => this.connect(), 1000); };
   }
   send(obj) { if (this.ws && this.ws.readyState === 1) { this.ws.send(JSON.stringify(obj)); return true; } return false; }
@@ -113,7 +117,34 @@ class Classroom {
       const d = this.deck.demos.get(id);
       if (d && this.appliedPins[id] !== entry.v) this.applyPins(d, entry);
     }
+    this.syncPush();
     this.updateBar();
+  }
+  // pushed frames: while this page follows and shows the lecturer's slide, that demo's frames come
+  // on this socket right after each state, rendered once for the room (one message per state, no
+  // request); the demo asks for no frame of its own meanwhile (demo.pushed). Any other demo, or
+  // this one once detached, asks for its own as ever.
+  syncPush() {
+    const L = this.lecturer, cur = window.Reveal && Reveal.isReady() ? Reveal.getCurrentSlide() : null;
+    const follow = this.role === "follower" && !this.claiming && !this.detached && L.slide && cur && cur.id === L.slide.id;
+    const here = follow ? this.deck.demos.get(L.slide.id) || null : null;
+    for (const d of this.deck.demos.values()) {
+      const on = d === here;
+      if (!!d.pushed !== on) { d.pushed = on; if (!on && d.active()) d.update(); }
+    }
+    const size = here ? here.frameSize() : null;
+    if (size !== this.pushSize && this.send({ type: "frames", size })) this.pushSize = size;
+  }
+  onPushed(data) {
+    const n = new DataView(data).getUint32(0, true);
+    const header = JSON.parse(new TextDecoder().decode(new Uint8Array(data, 4, n)));
+    const d = this.deck.demos.get(header.view);
+    if (!d || !d.pushed) return;
+    this.stats.pushed++;
+    // the demo's own version for that lecturer state (for its paint bookkeeping)
+    let version = d.version;
+    for (const [lv, dv] of this.localAt[d.id] || []) if (lv <= header.version) version = dv;
+    d.onPushed(header, new Uint8Array(data, 4 + n), version);
   }
   goTo(s) {
     const cur = Reveal.getIndices();
@@ -132,6 +163,9 @@ class Classroom {
       d.setState({ params, view, compare: ui.compare !== undefined ? ui.compare : true });
     } finally { this.applying--; }
     this.applied[d.id] = entry.v;
+    const at = (this.localAt[d.id] = this.localAt[d.id] || []);
+    at.push([entry.v, d.version]);
+    if (at.length > 64) at.splice(0, 32);
     this.stats.applied++;
     this.followProbe(d, ui.probe || null);
   }
@@ -186,6 +220,7 @@ class Classroom {
     // while the lecturer paces, a slide change of the follower's own is a detach
     const L = this.lecturer;
     if (!this.applying && !this.detached && L.pace === "lecturer" && L.slide && Reveal.getCurrentSlide().id !== L.slide.id) this.detach();
+    this.syncPush();
     this.updateBar();
   }
   onFragment() { if (this.role === "presenter") { this.queue.slide = true; this.flushSoon(); } }
@@ -193,6 +228,7 @@ class Classroom {
     if (this.detached) return;
     this.detached = true;
     this.sendStatus();
+    this.syncPush();
     this.updateBar();
   }
   rejoin() {

@@ -177,6 +177,10 @@ export class Demo extends EventTarget {
   update() {
     if (this.deck.receiver) return this.updateStill();
     if (!this.active()) return;
+    if (this.pushed) {  // a follower's demo: the classroom pushes its frames (classroom.js)
+      for (const kind of this.plots.kinds()) this.plots.request(kind);
+      return;
+    }
     this.requestFrame();  // with the 2D plots where the transport bundles them
     for (const kind of this.plots.kinds()) if (kind === "lobe" || !this.transport.bundles) this.plots.request(kind);
   }
@@ -245,6 +249,14 @@ export class Demo extends EventTarget {
     this.errorBox.textContent = message;
     clearTimeout(this.errorTimer);
     this.errorTimer = setTimeout(() => (this.errorBox.textContent = ""), 6000);
+  }
+
+  // a frame the classroom pushed (classroom.js): the lecturer's state ``version`` of this demo,
+  // drawn as a reply is, numbered after every frame this page asked for
+  onPushed(header, payload, version) {
+    const seq = ++this.seq;
+    this.requestedVersion[seq] = version;
+    return this.onFrame({ ...header, seq }, payload);
   }
 
   async onFrame(header, payload) {
