@@ -116,9 +116,10 @@ def _plotter(size):
         st["lobe"] = pl.add_mesh(dummy, scalars="value", cmap="viridis", smooth_shading=True,
                                  show_scalar_bar=True, scalar_bar_args=dict(
                                      title="value", vertical=False, position_x=0.2, position_y=0.02,
-                                     height=0.2, width=0.6, n_labels=3, fmt="%.2g", title_font_size=tp,
+                                     height=0.27, width=0.6, n_labels=3, fmt="%.2g", title_font_size=tp,
                                      label_font_size=tp, color="white", unconstrained_font_size=True))
         st["bar"] = next(iter(pl.scalar_bars.values()))
+        st["bar"].SetVerticalTitleSeparation(int(tp * 0.4))  # the bar's title clear of its labels
         st["disc"] = pl.add_mesh(pv.Disc(inner=0.0, outer=1.15, r_res=1, c_res=64), color=(0.5, 0.5, 0.55),
                                  opacity=0.35, show_scalar_bar=False)
         st["arrows"] = {k: pl.add_mesh(pv.Arrow(), color=c, show_scalar_bar=False) for k, c in ARROWS.items()}
@@ -134,6 +135,7 @@ def _plotter(size):
         st["text"].GetTextProperty().SetFontSize(tp)
         for prop in (st["bar"].GetTitleTextProperty(), st["bar"].GetLabelTextProperty()):
             prop.SetFontSize(tp)
+        st["bar"].SetVerticalTitleSeparation(int(tp * 0.4))
     return st
 
 
@@ -152,7 +154,20 @@ def plots_default():
     return validate({})
 
 
+_ARROWS: dict = {}
+
+
 def _arrow(direction, start=0.0, end=1.3):
+    """An arrow's mesh; the same arrow again is the same (unchanged) mesh, made once."""
+    key = (tuple(float(c) for c in direction), float(start), float(end))
+    if key not in _ARROWS:
+        if len(_ARROWS) > 256:
+            _ARROWS.clear()
+        _ARROWS[key] = _make_arrow(direction, start, end)
+    return _ARROWS[key]
+
+
+def _make_arrow(direction, start=0.0, end=1.3):
     d = np.asarray(direction, float)
     L = end - start
     return _pv().Arrow(start=tuple(d * start), direction=tuple(d), tip_length=0.12 * 1.3 / L,
@@ -175,7 +190,7 @@ def render_lobe(P, *, size=(512, 512), term=None, overlay=(), azimuth=0.0, eleva
                 cos_weighted=False, log=False, resolution=64) -> bytes:
     """The lobe of ``term`` (default P['view']; 'full' = f_r) as PNG or JPEG bytes. ``overlay``:
     further parameter sets drawn as wireframes in other colours, on the same radial scale."""
-    if fmt not in FORMATS:
+    if fmt not in FORMATS and fmt != "rgb":  # rgb: the pixels themselves (the static copy encodes them)
         raise plots.PlotError(f"fmt={fmt!r} is not a known format: allowed {', '.join(FORMATS)}")
     size = (int(size[0]), int(size[1]))
     st = _plotter(size)
@@ -230,7 +245,7 @@ def render_lobe(P, *, size=(512, 512), term=None, overlay=(), azimuth=0.0, eleva
     pl.render()
     img = pl.screenshot(return_img=True)
     st["pick"] = _pick_points(pl, mesh.points, dirs, values, size)
-    return encode(img, fmt)
+    return np.ascontiguousarray(img[..., :3]) if fmt == "rgb" else encode(img, fmt)
 
 
 def last_pick() -> list:
