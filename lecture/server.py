@@ -127,7 +127,7 @@ def create_app(render_workers: int | None = None, warm: bool = True, classroom=N
     app.add_middleware(HeadAsGet)
     app.state.render_pool, app.state.lobe_pool, app.state.heavy_pool = render_pool, lobe_pool, heavy_pool
     app.state.scheduler, app.state.metrics, app.state.sessions = scheduler, metrics, sessions
-    app.mount("/static", StaticFiles(directory=WEB), name="static")
+    app.mount("/static", CachedStaticFiles(directory=WEB, max_age=60), name="static")
     for pkg in ("reveal.js", "katex", "uplot"):
         d = _vendor_dir(pkg)
         if d.is_dir():
@@ -362,11 +362,17 @@ class HeadAsGet:
 
 
 class CachedStaticFiles(StaticFiles):
-    """Front-end libraries are pinned by package-lock.json: the browser may keep them for a day."""
+    """Front-end libraries are pinned by package-lock.json: the browser may keep them for a day.
+    The page's own modules (``max_age=60``) are kept a minute: a reload or a new tab within it
+    starts without asking for twenty files again, and an edited module is live a minute later."""
+
+    def __init__(self, *args, max_age: int = 86400, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.max_age = max_age
 
     def file_response(self, *args, **kwargs):
         response = super().file_response(*args, **kwargs)
-        response.headers["Cache-Control"] = "public, max-age=86400"
+        response.headers["Cache-Control"] = f"public, max-age={self.max_age}"
         return response
 
 
@@ -734,7 +740,10 @@ def render_page(classroom: bool = False) -> str:
         attrs = f' id="{html.escape(s.id)}" data-file="{html.escape(s.file)}"'
         if s.demo is not None:
             attrs += f' data-demo="{html.escape(json.dumps(s.demo.public()))}" class="has-demo"'
-        body = f'<div class="slide-text">{s.html}</div>'
+        # a slide's images load when it is shown, not with the page: the stills and texture maps
+        # of other slides would otherwise take the render worker from the first frame
+        text = s.html.replace("<img ", '<img loading="lazy" ') if "loading=" not in s.html else s.html
+        body = f'<div class="slide-text">{text}</div>'
         if s.demo is not None:
             body += '<div class="demo-host"></div>'
         sections.append(f'<section{attrs}>{body}<aside class="notes">{s.notes_html}</aside></section>')

@@ -77,7 +77,10 @@ if (!RECEIVER) transport.bind();   // at once: the socket opens while reveal.js 
 const initialDemo = demos.get(INITIAL);
 if (initialDemo) initialDemo.shownAt = 0;  // timed from navigation
 
-if (PRINT) { buildAll(); Reveal.on("pdf-ready", printLaidOut); }  // stills, before reveal.js copies pages
+if (PRINT) {  // every slide's images now: a page prints them all (on screen they load when shown)
+  for (const img of document.querySelectorAll('img[loading="lazy"]')) img.loading = "eager";
+  buildAll(); Reveal.on("pdf-ready", printLaidOut);
+}  // stills, before reveal.js copies pages
 Reveal.initialize({
   hash: true, history: false, slideNumber: "c/t", controls: false, width: 1920, height: 1080, margin: 0,
   minScale: 0.2, maxScale: 2.0, center: false, transition: "fade", transitionSpeed: "fast",
