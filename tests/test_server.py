@@ -54,6 +54,18 @@ def test_page_has_every_slide_and_no_external_urls(client):
         assert client.get(asset).status_code == 200, asset
 
 
+def test_slide_images_load_when_shown_and_modules_are_kept_a_minute(client):
+    """The title's stills and the inputs' texture maps must not compete with the first frame:
+    every image in a slide's text is loading=lazy (the print view turns them eager); the page's
+    modules may be kept by the browser for a minute, the pinned libraries for a day."""
+    import re
+    page = client.get("/").text
+    imgs = re.findall(r"<img\b[^>]*>", page)
+    assert len(imgs) >= 8 and all('loading="lazy"' in i for i in imgs), [i for i in imgs if "lazy" not in i][:3]
+    assert client.get("/static/demo.js").headers["cache-control"] == "public, max-age=60"
+    assert client.get("/vendor/uplot/uPlot.iife.min.js").headers["cache-control"] == "public, max-age=86400"
+
+
 def test_deck_api_declares_the_demos(client):
     deck = client.get("/api/deck").json()
     ggx = next(s for s in deck if s["id"] == DEMO)
