@@ -9,7 +9,8 @@
   than ``workers - 1`` workers at once (the others always find one free).
 - Within a connection, frames come first: a plot waits while that page's frame is queued or
   renders (plots are numpy and cheap, but they share the two cores), unless it has waited
-  ``PLOT_DEFER_S``.
+  ``PLOT_DEFER_S``; and a connection's plots run one at a time (with more than two workers, on all
+  but one), so the page's next frame always finds a worker free.
 - Identical requests (the same kind, validated parameters, size, quality, options) are rendered
   once: a request for a key already being rendered waits for that render, and every waiter is
   sent the same bytes. Results are kept in a byte-bounded LRU cache (:class:`ByteLRU`) that
@@ -108,6 +109,7 @@ class Client:
         self.running: dict[str, int] = {}  # pool -> jobs of this client dispatched there
         self.waiting = 0                   # jobs attached to another's identical render
         self.frames_running = 0
+        self.plots_running = 0
         self.last_started: dict[tuple, float] = {}  # slot -> when its last job started
         self.last_request = 0.0
         self.closed = False
@@ -192,6 +194,8 @@ class Scheduler:
                 plot = job
         if plot is not None and plot.kind == "plot" and c.frames_running and now - plot.t < PLOT_DEFER_S:
             return None  # this page's frame renders: its plots follow it (pumped again when it ends)
+        if plot is not None and plot.kind == "plot" and c.plots_running >= max(1, self.pools[pool].workers - 1):
+            return None  # its plots one after another: a worker stays free for its next frame
         return plot
 
     def _pump(self, pool: str):
@@ -237,6 +241,8 @@ class Scheduler:
         c.running[job.pool] = c.running.get(job.pool, 0) + 1
         if job.kind == "frame":
             c.frames_running += 1
+        elif job.kind == "plot":
+            c.plots_running += 1
         task = asyncio.get_running_loop().create_task(self._run(c, job, busy))
         self.tasks.add(task)
         task.add_done_callback(self.tasks.discard)
@@ -261,6 +267,8 @@ class Scheduler:
             c.running[job.pool] -= 1
             if job.kind == "frame":
                 c.frames_running -= 1
+            elif job.kind == "plot":
+                c.plots_running -= 1
             waiters = self.inflight.pop(job.key, [(c, job)]) if job.key is not None else [(c, job)]
             busy = busy or self.busy()
             for w, wj in waiters:

@@ -191,3 +191,61 @@ def test_under_load_drafts_are_lighter_and_say_busy_but_resting_frames_are_whole
     finally:
         for s in socks:
             s.__exit__(None, None, None)
+
+
+def test_a_pages_plots_run_one_at_a_time_so_its_next_frame_finds_a_worker():
+    """Two workers, one page: its frame first, then its two plots one after another (never both
+    workers on plots), and a frame that comes while a plot runs starts at once on the other."""
+    import asyncio
+
+    class Pool:
+        workers = 2
+
+        def __init__(self):
+            self.running, self.gates, self.log = [], {}, []
+
+        async def run(self, fn, *args):
+            name = args[0]
+            self.running.append(name)
+            self.log.append(("start", name, tuple(self.running)))
+            gate = self.gates[name] = asyncio.Event()
+            await gate.wait()
+            self.running.remove(name)
+            return name
+
+    class Page(sched.Client):
+        def __init__(self):
+            super().__init__()
+            self.got = []
+
+        def deliver(self, job, result, error, busy):
+            self.got.append(result)
+
+    async def run():
+        pool = Pool()
+        s = sched.Scheduler({"render": pool})
+        page = Page()
+        s.add(page)
+
+        def job(name, kind):
+            return sched.Job((kind, name), None, "render", None, (name,), kind=kind)
+        s.submit(page, job("frame1", "frame"))
+        s.submit(page, job("plotD", "plot"))
+        s.submit(page, job("plotP", "plot"))
+        await asyncio.sleep(0.01)
+        assert pool.running == ["frame1"]  # the frame first; its plots wait for it
+        pool.gates["frame1"].set()
+        await asyncio.sleep(0.01)
+        assert len(pool.running) == 1 and pool.running[0].startswith("plot")  # one plot, one worker free
+        s.submit(page, job("frame2", "frame"))
+        await asyncio.sleep(0.01)
+        assert "frame2" in pool.running and len(pool.running) == 2  # the next frame did not wait
+        for name in ("frame2", pool.running[0]):
+            pool.gates[name].set()
+        await asyncio.sleep(0.01)
+        assert len(pool.running) == 1 and pool.running[0].startswith("plot")  # the other plot, after
+        pool.gates[pool.running[0]].set()
+        await asyncio.sleep(0.01)
+        assert sorted(page.got) == ["frame1", "frame2", "plotD", "plotP"]
+        assert max(sum(n.startswith("plot") for n in r) for _, _, r in pool.log) == 1
+    asyncio.run(run())
