@@ -66,7 +66,8 @@ def print_pdf(page, url: str, out: Path, timeout_s: float = READY_TIMEOUT_S) -> 
 def build(out: Path | str = "build/handout.pdf", notes: bool = False, fragments: bool = False,
           url: str | None = None, only: list[str] | None = None, timeout_s: float = READY_TIMEOUT_S) -> dict:
     """Write the handout PDF; returns {"pages", "slides", "demos", "bytes", "seconds", "layout"}
-    (layout: per printed page, its slide and where each still lies, in CSS pixels of the page)."""
+    (layout: per printed page, its slide and where each still lies, in CSS pixels of the page;
+    legends: per line plot, the rows of its legend drawn into its image)."""
     from .e2e import browser, served
     from .slides import load_deck
     t0 = time.perf_counter()
@@ -83,4 +84,4 @@ def build(out: Path | str = "build/handout.pdf", notes: bool = False, fragments:
     data = out.read_bytes()
     deck = [s for s in load_deck() if not only or s.id in only]
     return {"pages": pdf_pages(data), "slides": len(deck), "demos": status["demos"], "bytes": len(data),
-            "seconds": time.perf_counter() - t0, "layout": status["pages"]}
+            "seconds": time.perf_counter() - t0, "layout": status["pages"], "legends": status.get("legends", {})}

@@ -75,6 +75,8 @@ def test_one_page_per_slide_and_no_blank_demo(printed, tmp_path):
                 assert (np.abs(crop - EMPTY).max(axis=1) > 24).mean() > 0.1, f"{s['slot']}: an empty frame on the page"
                 assert crop.std() > 8, f"{s['slot']}: a flat still"
             assert drawn > 0.01, f"{s['slot']}: a blank still on the page ({drawn:.3f} of it drawn)"
+    # a line plot's legend (HTML on the page) is in its image: the curve and the 1/pi line of D
+    assert r["legends"]["ggx:curve_D"] >= 2 and r["legends"]["tonemap:tone_curve"] >= 1, r["legends"]
 
 
 def test_parameters_stated_and_controls_left_out(printed):

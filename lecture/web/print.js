@@ -11,6 +11,7 @@ import { h, TERM_LABEL as PAGE_TERM_LABEL } from "./dom.js";
 const query = new URLSearchParams(location.search);
 export const PRINT = query.has("print-pdf");
 const PRINT_SIZE = 1024, COMPARE_SIZE = 512, PLOT_W = 420, PLOT_H = 300, LOBE_SIZE = 600;  // plots: as on screen
+const WIDE_PLOT_W = 600;  // a line plot where the row has room (two figures at most): its legend beside the chart
 const NOTES_HEIGHT = 420;
 const TERM_LABEL = { ...PAGE_TERM_LABEL, full: "L\u2092 (full render)", specular: "specular DFG/(4 n\u00b7v n\u00b7l)" };
 
@@ -26,9 +27,9 @@ html.print-pdf .print-side img { height: 300px; max-height: none; width: auto; m
 html.print-pdf .print-side figcaption { font-size: 18px; color: #aaa; max-width: 420px; }
 html.print-pdf .print-scale { margin-top: 8px; color: #ddd; }
 html.print-pdf .static-note { display: none; }
-html.print-pdf .print-plot-stage { position: fixed; left: -${4 * PLOT_W}px; top: 0; transform: none; z-index: -1; }
-html.print-pdf .print-plot-box { position: relative; width: ${PLOT_W}px; height: ${PLOT_H}px; }
-html.print-pdf .print-plot-box canvas.plot { display: block; width: ${PLOT_W}px; height: ${PLOT_H}px; }
+html.print-pdf .print-plot-stage { position: fixed; left: -${4 * WIDE_PLOT_W}px; top: 0; transform: none; z-index: -1; }
+html.print-pdf .print-plot-box { position: relative; width: var(--w); height: ${PLOT_H}px; }
+html.print-pdf .print-plot-box canvas.plot { display: block; width: var(--w); height: ${PLOT_H}px; }
 html.print-pdf .reveal .speaker-notes-pdf { font-size: 20px; line-height: 1.35; color: #ddd; background: #202226;
   border-top: 2px solid #555; padding: 10px 18px; max-height: ${NOTES_HEIGHT - 40}px; overflow: hidden; }`;
 if (PRINT && query.get("only")) {
@@ -41,7 +42,7 @@ if (PRINT) {
   document.head.append(style);
 }
 
-const status = (window.__pbrPrint = { pending: 0, errors: [], ready: false, demos: 0 });
+const status = (window.__pbrPrint = { pending: 0, errors: [], ready: false, demos: 0, legends: {} });
 
 // the server queues a few requests per connection (and drops the rest): the stills of the whole
 // deck go out a few at a time, the next as each reply comes in
@@ -132,8 +133,10 @@ export class PrintDemo {
         // The canvas is drawn in a box of the print size on a stage of its own, outside the slides:
         // a slide may not be laid out yet (reveal.js lays out the print pages after the stills
         // come in), and a canvas with no laid-out size draws nothing (plot.js sizes from it).
-        const box = h("div", { class: "print-plot-box" });
-        const c = h("canvas", { class: `plot plot-${slot}`, width: PLOT_W, height: PLOT_H });
+        const figures = (this.decl.plots || []).length + (this.decl.compare ? 1 : 0);
+        const w = header.data.kind !== "polar" && figures <= 2 ? WIDE_PLOT_W : PLOT_W;
+        const box = h("div", { class: "print-plot-box", style: `--w: ${w}px` });
+        const c = h("canvas", { class: `plot plot-${slot}`, width: w, height: PLOT_H });
         box.append(c);
         plotStage().append(box);
         // kept once it has really drawn: a good share of its pixels differ from its background
@@ -146,7 +149,10 @@ export class PrintDemo {
           if (drawnShare(drawn) > 0.01) break;
           if (tries === 39) throw new Error(`its ${header.data.kind} plot drew nothing (${drawn.width}x${drawn.height} px)`);
         }
-        src = drawn.toDataURL("image/png");
+        // a line plot's legend is HTML beside or under uPlot's canvas: drawn in with it
+        const img = drawn === c ? c : withLegend(box.querySelector(".pbr-uplot"), drawn);
+        if (img.legendRows !== undefined) status.legends[`${this.id}:${slot}`] = img.legendRows;  // tests
+        src = img.toDataURL("image/png");
         box.remove();
       } else {
         if (slot === "main" && (header.display === 2 || header.display === 3) && header.scale_max != null) {
@@ -211,6 +217,59 @@ function plotStage() {
   if (!stage || !stage.isConnected) { stage = h("div", { class: "print-plot-stage", "aria-hidden": "true" }); document.body.append(stage); }
   return stage;
 }
+// uPlot's chart and its HTML legend (markers: a border line; labels: text) on one canvas, where
+// they lie on the page
+function withLegend(host, chart) {
+  const r0 = host.getBoundingClientRect(), dpr = window.devicePixelRatio || 1;
+  const out = h("canvas", { width: Math.round(r0.width * dpr), height: Math.round(r0.height * dpr) });
+  const g = out.getContext("2d");
+  g.scale(dpr, dpr);
+  g.fillStyle = getComputedStyle(host).backgroundColor || "#16171a";
+  g.fillRect(0, 0, r0.width, r0.height);
+  const rc = chart.getBoundingClientRect();
+  g.drawImage(chart, rc.left - r0.left, rc.top - r0.top, rc.width, rc.height);
+  out.legendRows = 0;
+  for (const row of host.querySelectorAll(".u-legend tr")) {
+    if (!row.getClientRects().length) continue;
+    out.legendRows++;
+    const mk = row.querySelector(".u-marker"), label = row.querySelector(".u-label");
+    if (mk) {
+      const m = mk.getBoundingClientRect(), cs = getComputedStyle(mk), lw = parseFloat(cs.borderBottomWidth) || 0;
+      const x = m.left - r0.left, y = m.top - r0.top;
+      if (cs.backgroundColor && !/rgba\(0, 0, 0, 0\)|transparent/.test(cs.backgroundColor)) {
+        g.fillStyle = cs.backgroundColor; g.fillRect(x, y, m.width, m.height - lw);
+      }
+      if (lw > 0 && cs.borderBottomStyle !== "none") {
+        g.strokeStyle = cs.borderBottomColor; g.lineWidth = lw;
+        g.setLineDash(cs.borderBottomStyle === "dashed" ? [3 * lw, 2 * lw] : cs.borderBottomStyle === "dotted" ? [lw, lw] : []);
+        g.beginPath(); g.moveTo(x, y + m.height - lw / 2); g.lineTo(x + m.width, y + m.height - lw / 2); g.stroke(); g.setLineDash([]);
+      }
+    }
+    if (label && label.textContent.trim()) {
+      const cs = getComputedStyle(label);
+      g.font = `${cs.fontStyle} ${cs.fontWeight} ${cs.fontSize} ${cs.fontFamily}`;
+      g.fillStyle = cs.color; g.textBaseline = "middle";
+      // a label that wraps: its lines as the page broke them (one rect per line of its text)
+      const range = document.createRange(); range.selectNodeContents(label);
+      const lines = [...range.getClientRects()];
+      const words = label.textContent.trim().split(/\s+/);
+      if (lines.length <= 1) {
+        const l = label.getBoundingClientRect();
+        g.fillText(label.textContent.trim(), l.left - r0.left, l.top - r0.top + l.height / 2);
+      } else {
+        let k = 0;
+        for (const ln of lines) {
+          let text = "";
+          while (k < words.length && g.measureText(text ? `${text} ${words[k]}` : words[k]).width <= ln.width + 1) text = text ? `${text} ${words[k++]}` : words[k++];
+          if (!text && k < words.length) text = words[k++];
+          g.fillText(text, ln.left - r0.left, ln.top - r0.top + ln.height / 2);
+        }
+      }
+    }
+  }
+  return out;
+}
+
 // the share of a canvas's pixels that differ from its top-left (background) pixel
 function drawnShare(canvas) {
   if (!(canvas.width > 0 && canvas.height > 0)) return 0;
