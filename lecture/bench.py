@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import os
 import time
 from pathlib import Path
 
@@ -191,11 +192,18 @@ ws.onmessage = async (ev) => {
   const header = JSON.parse(new TextDecoder().decode(new Uint8Array(ev.data, 4, n)));
   if (header.seq === inFlight) inFlight = null;
   if (dirty) send();
-  const bmp = await createImageBitmap(new Blob([new Uint8Array(ev.data, 4 + n)], { type: "image/jpeg" }));
-  if (header.seq <= drawn) { bmp.close(); return; }
+  // decoded as the deck decodes (demo.js decodeJpeg: WebCodecs' ImageDecoder where there is one)
+  const bytes = new Uint8Array(ev.data, 4 + n);
+  let img, close;
+  if (typeof ImageDecoder === "function") {
+    const dec = new ImageDecoder({ data: bytes, type: "image/jpeg" }); img = (await dec.decode()).image; dec.close();
+    close = () => img.close();
+  } else { img = await createImageBitmap(new Blob([bytes], { type: "image/jpeg" })); close = () => img.close(); }
+  const w = img.displayWidth || img.width, hh = img.displayHeight || img.height;
+  if (header.seq <= drawn) { close(); return; }
   drawn = header.seq;
-  if (canvas.width !== bmp.width) { canvas.width = bmp.width; canvas.height = bmp.height; }
-  g.drawImage(bmp, 0, 0); bmp.close();
+  if (canvas.width !== w) { canvas.width = w; canvas.height = hh; }
+  g.drawImage(img, 0, 0); close();
   const v = sentVersion[header.seq];
   requestAnimationFrame(() => {
     const now = performance.now();
@@ -409,8 +417,8 @@ def bench_browser(results: dict, events: int = 240, demo: str = "ggx", plain: st
             f = results.get("floor_" + key)
             if f and results.get(key) is not None:
                 results[key + "_over_floor"] = round(results[key] / f, 2)
-        results["browser_note"] = ("measured on a shared 2-core machine (other helpers' tests and servers running); "
-                                   "the floor is measured in the same run for that reason")
+        results["browser_note"] = ("the floor is measured in the same run and browser: on a shared machine compare "
+                                   "the *_over_floor ratios; load_<section> is the machine's load average around each section")
 
 
 def bench_figures(results: dict):
@@ -472,7 +480,9 @@ def main(argv=None):
         if args.only and name not in args.only:
             continue
         print(f"bench: {name} ...", flush=True)
+        before = os.getloadavg()[0]
         fn(results)
+        results[f"load_{name}"] = [round(before, 2), round(os.getloadavg()[0], 2)]  # 1-minute load, before and after
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(results, indent=2, sort_keys=True) + "\n")
     print(json.dumps(results, indent=2, sort_keys=True))
