@@ -196,8 +196,8 @@ ws.onmessage = async (ev) => {
   const bytes = new Uint8Array(ev.data, 4 + n);
   let img, close;
   if (typeof ImageDecoder === "function") {
-    const dec = new ImageDecoder({ data: bytes, type: "image/jpeg" }); img = (await dec.decode()).image; dec.close();
-    close = () => img.close();
+    const dec = new ImageDecoder({ data: bytes, type: "image/jpeg" }); const vf = (await dec.decode()).image; dec.close();
+    img = await createImageBitmap(vf); vf.close(); close = () => img.close();
   } else { img = await createImageBitmap(new Blob([bytes], { type: "image/jpeg" })); close = () => img.close(); }
   const w = img.displayWidth || img.width, hh = img.displayHeight || img.height;
   if (header.seq <= drawn) { close(); return; }

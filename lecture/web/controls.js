@@ -81,7 +81,8 @@ export class Controls {
       const key = JSON.stringify(v);
       if (this.shown[p.name] === key) continue;
       this.shown[p.name] = key;
-      if (p.kind === "float") { input.value = v; out.textContent = fmt(v); }
+      // the dragged slider already holds its value: writing it again would invalidate its layout
+      if (p.kind === "float") { if (input.value !== String(v)) input.value = v; out.textContent = fmt(v); }
       else if (p.kind === "color") { input.forEach((s, i) => (s.value = v[i])); out.textContent = v.map((x) => x.toFixed(2)).join(", ");
         out.style.borderLeft = `1.2em solid rgb(${v.map((x) => Math.round(255 * Math.pow(x, 1 / 2.2))).join(",")})`; }
       else if (p.kind === "bool") input.checked = !!v;

@@ -34,7 +34,11 @@ export async function decodeJpeg(bytes) {
       const dec = new ImageDecoder({ data: bytes, type: "image/jpeg" });
       const { image } = await dec.decode();
       dec.close();
-      return { image, width: image.displayWidth, height: image.displayHeight, close: () => image.close() };
+      // its colour conversion to an ImageBitmap off the main thread too (drawImage of the
+      // VideoFrame itself converts on the main thread)
+      const bmp = await createImageBitmap(image);
+      image.close();
+      return { image: bmp, width: bmp.width, height: bmp.height, close: () => bmp.close() };
     } catch (e) { /* a decoder that refuses: the Blob path below */ }
   }
   const bmp = await createImageBitmap(new Blob([bytes], { type: "image/jpeg" }));

@@ -114,12 +114,18 @@
     const fit = (t, room) => (t && meas.measureText(t).width > room ? t.split(":")[0] : t || "");
     const xLabel = fit(data.x_label, W - 16), yLabel = fit(data.y_label, H - 60);
     const xr = [Math.min(...finite(data.x)), Math.max(...finite(data.x))];
+    const sizes = new Map();  // tick labels -> the axis's size: a drag redraws the same labels often
     const axisSize = (u, values, i, cycle) => {
       const a = u.axes[i];
       if (cycle > 1) return a._size;
-      u.ctx.font = a.font[0];
-      const w = Math.max(0, ...(values || []).map((v) => u.ctx.measureText(v).width)) / sc.dpr;
-      return Math.ceil(w + 6 + 6 + 4);  // widest tick label, tick and gaps: labels never overlap the ticks
+      const key = (values || []).join("|");
+      if (!sizes.has(key)) {
+        u.ctx.font = a.font[0];
+        const w = Math.max(0, ...(values || []).map((v) => u.ctx.measureText(v).width)) / sc.dpr;
+        if (sizes.size > 256) sizes.clear();
+        sizes.set(key, Math.ceil(w + 6 + 6 + 4));  // widest tick label, tick and gaps: labels never overlap the ticks
+      }
+      return sizes.get(key);
     };
     return {
       width: W, height: H,
