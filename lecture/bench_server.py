@@ -236,7 +236,7 @@ def bench_server(results: dict):
             _wait_warm(url)
         results["worker_kill_gap_ms"] = float(np.median(gaps))
         results["worker_kill_gap_ms_max"] = float(max(gaps))
-        # two 4096 px exports during a drag (they run in the heavy worker at nice 10)
+        # two 4096 px exports during a drag (they run in the heavy worker, SCHED_IDLE)
         threads = _exports(url)
         time.sleep(1.0)
         _summary(results, "server_1_client_during_exports", run_clients(url, 1, 4.0))

@@ -73,9 +73,14 @@ def init_render_worker():
 
 
 def init_heavy_worker():
-    """A render worker at nice 10: under contention it gets about a tenth of a core's share
-    (Linux CFS weights), so exports and textures never take the cores from live frames."""
-    os.nice(10)
+    """A render worker that runs only when the cores are otherwise idle (Linux SCHED_IDLE: a CFS
+    weight of 3 against a live worker's 1024; nice 10, a weight of 110, where SCHED_IDLE is not
+    available), so exports and figures never take the cores from live frames; they finish in the
+    gaps and once a drag rests."""
+    try:
+        os.sched_setscheduler(0, os.SCHED_IDLE, os.sched_param(0))
+    except (AttributeError, OSError):
+        os.nice(10)
     os.environ.setdefault("LP_NUM_THREADS", "1")  # llvmpipe: one thread, one core at most
     init_render_worker()
 

@@ -192,7 +192,7 @@ def create_app(render_workers: int | None = None, warm: bool = True, classroom=N
     @app.get("/api/export/{view}.png")
     async def export(view: str, request: Request):
         """The demo as it is on screen, at high resolution, as PNG: the same supersampled render
-        as `pbr-lecture figures` (lecture.figures.render_image), in the heavy worker (nice 10:
+        as `pbr-lecture figures` (lecture.figures.render_image), in the heavy worker (SCHED_IDLE:
         an export never delays a live frame)."""
         try:
             demo = _demo(view)
