@@ -2,6 +2,7 @@
 resolution of the 'auto' display settings, done once per frame in Python."""
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -114,6 +115,16 @@ def nice_ceiling(x: float) -> float:
     return 10.0 ** (e + 1)
 
 
+@functools.lru_cache(maxsize=4)
+def _scale_points(sample_size: int) -> np.ndarray:
+    """The ball's normals on the coarse grid of resolve_scale (the same for every frame: made once)."""
+    from . import scene
+    n, cov = scene.sphere_pixels(sample_size)
+    pts = n[cov > 0]
+    pts.setflags(write=False)
+    return pts
+
+
 def resolve_scale(P, sample_size: int = 48) -> float:
     """The top of the numeric scale: the declared scale_max, or for 0 the largest luminance of the
     view in the frame (numpy reference on a coarse grid plus the mirror point, where D and the
@@ -121,8 +132,7 @@ def resolve_scale(P, sample_size: int = 48) -> float:
     if P["scale_max"] > 0:
         return float(P["scale_max"])
     from . import scene
-    n, cov = scene.sphere_pixels(sample_size)
-    pts = n[cov > 0]
+    pts = _scale_points(sample_size)
     lpos = scene.keyLight(P)
     m = lpos / np.linalg.norm(lpos) + scene.VIEW_DIR
     if np.linalg.norm(m) > 1e-6:
