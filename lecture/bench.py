@@ -19,6 +19,23 @@ def pct(xs, q):
     return float(np.percentile(np.asarray(xs, float), q))
 
 
+def bench_plot_data(results: dict, runs: int = 60):
+    """plot_data_ms_p50/_p95: the numpy data of one 2D plot for the page (every kind, a new state
+    each time), what a render worker spends on a plot request."""
+    from . import plots
+    from .params import validate
+    plots.warm()
+    ts = []
+    for kind in plots.PLOTS:
+        for i in range(runs):
+            Q = validate({"roughness": 0.05 + 0.9 * i / runs, "light_theta": 20 + i % 50})
+            t = time.perf_counter()
+            plots.plot_data(kind, Q)
+            ts.append((time.perf_counter() - t) * 1e3)
+    results["plot_data_ms_p50"] = pct(ts, 50)
+    results["plot_data_ms_p95"] = pct(ts, 95)
+
+
 def bench_render(results: dict, runs: int = 300):
     from .params import validate
     from .render import Renderer
@@ -456,7 +473,7 @@ def bench_server(results: dict):
     run(results)
 
 
-SECTIONS = {"render": bench_render, "ibl": bench_ibl, "browser": bench_browser, "figures": bench_figures, "classroom": bench_classroom,
+SECTIONS = {"render": bench_render, "plots": bench_plot_data, "ibl": bench_ibl, "browser": bench_browser, "figures": bench_figures, "classroom": bench_classroom,
             "server": bench_server}
 
 
