@@ -306,13 +306,14 @@ def test_phone_follower_portrait_and_landscape(room):
           const r = t.getBoundingClientRect(), fs = parseFloat(getComputedStyle(t).fontSize);
           if (r.width > 0 && r.height > 0 && t.textContent.trim() && fs < 14) small.push([t.tagName, t.textContent.slice(0, 30), fs]);
         }
-        return {scrollWidth: document.documentElement.scrollWidth, canvas: c.width, canvasLeft: c.left,
+        return {scrollWidth: document.documentElement.scrollWidth, canvas: c.width, canvasLeft: c.left, canvasTop: c.top,
                 title: (el.querySelector('h1, h2') || {}).textContent, small,
                 values: (el.querySelector('.classroom-values') || {}).textContent || '',
                 revealShown: getComputedStyle(document.querySelector('.reveal')).display !== 'none'};
     }""")
     assert m["scrollWidth"] <= 390, m
     assert m["canvas"] >= 0.9 * 390 and m["canvasLeft"] >= 0, m
+    assert m["canvasTop"] < 0.6 * 844, m  # the live render in the first screen, under the title and formulas
     assert m["title"] and not m["revealShown"], m
     assert not m["small"], m["small"]
     r = param(room["pages"]["presenter"][0], "roughness")
