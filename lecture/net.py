@@ -11,6 +11,9 @@
 """
 from __future__ import annotations
 
+import json
+import struct
+
 import httptools
 from uvicorn.protocols.http.httptools_impl import STATUS_LINE, HttpToolsProtocol
 from uvicorn.protocols.websockets.websockets_sansio_impl import WebSocketsSansIOProtocol
@@ -82,3 +85,10 @@ class WebSocketProtocol(WebSocketsSansIOProtocol):
         if not self.read_paused:
             self.read_paused = True
             self.transport.pause_reading()
+
+
+def unpack_reply(data: bytes) -> tuple[dict, bytes]:
+    """A binary reply of the WebSocket protocol, [u32 header length][JSON header][payload]
+    (frames, lobes, A/B frames, the classroom's pushed frames): (header, payload)."""
+    n = struct.unpack("<I", data[:4])[0]
+    return json.loads(data[4:4 + n]), data[4 + n:]

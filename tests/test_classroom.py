@@ -10,6 +10,7 @@ from fastapi.testclient import TestClient
 
 from lecture import classroom
 from lecture.classroom import ClassroomError, LocalClassroomStore, Room, merge_update, validate_update
+from lecture.net import unpack_reply
 from lecture.server import create_app
 from lecture.slides import load_deck
 
@@ -104,13 +105,10 @@ def test_presenter_update_reaches_followers_and_late_joiners(client):
 
 def recv_frame(ws, tries=50):
     """The next pushed frame on a classroom socket: (header, JPEG bytes); texts are skipped."""
-    import struct
     for _ in range(tries):
         m = ws.receive()
         if m.get("bytes") is not None:
-            data = m["bytes"]
-            n = struct.unpack("<I", data[:4])[0]
-            return json.loads(data[4:4 + n]), data[4 + n:]
+            return unpack_reply(m["bytes"])
         msg = json.loads(m["text"])
         assert msg["type"] != "error", msg
     raise AssertionError("no pushed frame")

@@ -4,13 +4,13 @@ the HTTP side (HEAD, no API docs, origin check, texture memory)."""
 from __future__ import annotations
 
 import json
-import struct
 import time
 
 import pytest
 from fastapi.testclient import TestClient
 
 from lecture import scheduler as sched
+from lecture.net import unpack_reply
 from lecture.server import create_app
 from lecture.slides import load_deck
 
@@ -27,9 +27,7 @@ def raw_frame(ws):
     while True:
         m = ws.receive()
         if m.get("bytes") is not None:
-            data = m["bytes"]
-            n = struct.unpack("<I", data[:4])[0]
-            return json.loads(data[4:4 + n]), data[4 + n:]
+            return unpack_reply(m["bytes"])
         msg = json.loads(m["text"])
         if msg["type"] == "error":
             raise AssertionError(msg["message"])
