@@ -34,7 +34,7 @@ const deck = {
     if (afterDone) return;
     afterDone = true;
     maths.load();
-    setTimeout(() => { buildAll(); maths.renderRest(); loadNotes(); }, 0);
+    setTimeout(() => { buildAll(); maths.renderRest(); loadNotes(); loadFonts(); }, 0);
   },
 };
 window.__pbrDeck = deck;
@@ -65,6 +65,10 @@ const buildDemo = (section) => {
 const sectionsWithDemos = [...document.querySelectorAll("section[data-demo]")];
 for (const section of sectionsWithDemos) if (section.id === INITIAL) buildDemo(section);
 const buildAll = () => { for (const section of sectionsWithDemos) buildDemo(section); };
+// every font face the deck declares (KaTeX's, the theme's), once the first slide is up: a slide shown
+// later is laid out in its own fonts at once (only the slides near the current one are laid out;
+// the others would fetch theirs when first shown, and shift as they come)
+const loadFonts = () => { if (document.fonts) for (const f of document.fonts) if (f.status === "unloaded") f.load().catch(() => {}); };
 // the speaker-notes plugin (S key) is loaded once the first slide is up
 const loadNotes = () => {
   const s = document.createElement("script");

@@ -115,6 +115,7 @@
     const xLabel = fit(data.x_label, W - 16), yLabel = fit(data.y_label, H - 60);
     const xr = [Math.min(...finite(data.x)), Math.max(...finite(data.x))];
     const sizes = new Map();  // tick labels -> the axis's size: a drag redraws the same labels often
+    let widest = 0;  // the axis only grows while this chart lives: a narrower one would resize the chart
     const axisSize = (u, values, i, cycle) => {
       const a = u.axes[i];
       if (cycle > 1) return a._size;
@@ -125,7 +126,9 @@
         if (sizes.size > 256) sizes.clear();
         sizes.set(key, Math.ceil(w + 6 + 6 + 4));  // widest tick label, tick and gaps: labels never overlap the ticks
       }
-      return sizes.get(key);
+      // (uPlot reallocates its canvas and moves its layers whenever an axis's size changes: during
+      // a drag through 0.5 and 1e+3 that was a canvas resize and a relayout every few frames)
+      return (widest = Math.max(widest, sizes.get(key)));
     };
     return {
       width: W, height: H,
@@ -212,7 +215,8 @@
 
   function report(st) {
     st.minPx = Math.min(st.basePx ?? Infinity, st.markPx ?? Infinity);
-    if (st.canvas && Number.isFinite(st.minPx)) st.canvas.dataset.minTextPx = st.minPx.toFixed(2);
+    const px = Number.isFinite(st.minPx) ? st.minPx.toFixed(2) : null;
+    if (st.canvas && px !== null && st.canvas.dataset.minTextPx !== px) st.canvas.dataset.minTextPx = px;
   }
 
   function ensureHost(canvas, st) {
@@ -476,7 +480,8 @@
     if (!st) STATES.set(canvas, (st = { kind: data.kind, canvas }));
     st.data = data; st.pins = pins;
     if (data.kind === "polar") drawPolar(canvas, data, pins, st); else drawLine(canvas, data, pins, st);
-    if (Number.isFinite(st.minPx)) canvas.dataset.minTextPx = st.minPx.toFixed(2);
+    const px = Number.isFinite(st.minPx) ? st.minPx.toFixed(2) : null;
+    if (px !== null && canvas.dataset.minTextPx !== px) canvas.dataset.minTextPx = px;
   }
   function redraw(canvas) { const st = STATES.get(canvas); if (st && st.data) draw(canvas, st.data, st.pins); }
 

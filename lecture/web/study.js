@@ -113,9 +113,25 @@ export class Study {
   // first shown (and again when the A/B mode takes the row under the render: Study.place(demo, true)).
   static place(demo, again = false) {
     const panel = demo.look;
+    // placed once per window size: text is laid out in the slide's own pixels at every size, but
+    // its rounding differs by a few px from one scale to another
+    const size = `${window.innerWidth}x${window.innerHeight}`;
+    if (demo.lookPlaced && demo.lookPlaced !== size) again = true;
     if (!panel || (demo.lookPlaced && !again) || document.documentElement.classList.contains("present-mode")) return;
-    // measured on the slide as it will stay: its formulas typeset (raw TeX has another size), its fonts in
-    if (demo.section.querySelector(".math:not([data-done])") || (document.fonts && document.fonts.status !== "loaded")) {
+    // only on the slide shown (a retry below may come once the deck has moved on: placed when shown again)
+    if (window.Reveal && Reveal.isReady() && Reveal.getCurrentSlide() !== demo.section) return;
+    // measured on the slide as it will stay: its formulas typeset (raw TeX has another size), its fonts
+    // in, its images loaded (they load when their slide is first shown: an image without its size
+    // leaves room it will take)
+    const images = [...demo.section.querySelectorAll(".slide-text img")].filter((img) => !img.complete);
+    if (images.length || (document.fonts && document.fonts.status !== "loaded")) {
+      if (demo.lookWait) return;
+      demo.lookWait = Promise.all([document.fonts ? document.fonts.ready : null,
+        ...images.map((img) => new Promise((ok) => { img.addEventListener("load", ok, { once: true }); img.addEventListener("error", ok, { once: true }); }))])
+        .then(() => { demo.lookWait = null; Study.place(demo, again); });
+      return;
+    }
+    if (demo.section.querySelector(".math:not([data-done])")) {
       clearTimeout(demo.lookRetry);
       demo.lookRetry = setTimeout(() => Study.place(demo, again), 200);
       return;
@@ -144,7 +160,7 @@ export class Study {
       for (const box of open) {
         put(box);
         const o = over(box);
-        if (o <= 1) { demo.lookPlaced = true; return; }
+        if (o <= 1) { demo.lookPlaced = size; return; }
         if (form === "names" && (!best || o < best.o)) best = { box, o };
       }
     }
@@ -152,6 +168,6 @@ export class Study {
     const controls = boxes[1];
     if (demo.host.querySelector(".demo.ab-on")) { panel.classList.remove("names"); panel.classList.add("compact"); put(controls); }
     else put(best.box);
-    demo.lookPlaced = true;
+    demo.lookPlaced = size;
   }
 }
