@@ -736,10 +736,18 @@ def _lobe_options(o, P) -> dict:
 def render_page(classroom: bool = False) -> str:
     slides = load_deck(SLIDES_DIR)
     sections = []
+    # the A/B conventions are the same for every demo: said once in the page (compare.js reads them
+    # from window.__pbrAbConventions), not in each of 20 declarations (half their bytes)
+    decls = {s.id: s.demo.public() for s in slides if s.demo is not None}
+    shared = next(iter(decls.values()), {}).get("ab_conventions")
     for s in slides:
         attrs = f' id="{html.escape(s.id)}" data-file="{html.escape(s.file)}"'
         if s.demo is not None:
-            attrs += f' data-demo="{html.escape(json.dumps(s.demo.public()))}" class="has-demo"'
+            decl = decls[s.id]
+            if decl.get("ab_conventions") == shared:
+                decl = {k: v for k, v in decl.items() if k != "ab_conventions"}
+            # in single quotes: the JSON's double quotes need no escape
+            attrs += " data-demo='" + _attr(json.dumps(decl, separators=(",", ":"))) + "' class=\"has-demo\""
         # a slide's images load when it is shown, not with the page: the stills and texture maps
         # of other slides would otherwise take the render worker from the first frame
         text = s.html.replace("<img ", '<img loading="lazy" ') if "loading=" not in s.html else s.html
@@ -748,9 +756,16 @@ def render_page(classroom: bool = False) -> str:
             body += '<div class="demo-host"></div>'
         sections.append(f'<section{attrs}>{body}<aside class="notes">{s.notes_html}</aside></section>')
     demo_ids = json.dumps([s.id for s in slides if s.demo is not None])
+    if shared is not None:
+        demo_ids += ";\nwindow.__pbrAbConventions = " + json.dumps(shared, separators=(",", ":")).replace("</", "<\\/")
     return PAGE.replace("{version}", __version__).replace("{demo_ids}", demo_ids).replace(
         "{boot}", (PRESENTER_BOOT if classroom else "") + BOOT).replace(
         "{classroom}", CLASSROOM_SCRIPTS if classroom else "").replace("{sections}", "\n".join(sections)).replace("{modulepreload}", MODULEPRELOAD)
+
+
+def _attr(text: str) -> str:
+    """Text for an HTML attribute in single quotes."""
+    return text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;").replace("'", "&#x27;")
 
 
 # the page's ES modules (lecture/web/*.js but plot.js, a classic script) are fetched at once, not

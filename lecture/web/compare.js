@@ -81,7 +81,7 @@ export class ABPane {
   constructor(demo) {
     style();
     this.demo = demo; this.slot = "ab";
-    const decl = demo.decl, conv = decl.ab_conventions || { params: [], presets: {} };
+    const decl = demo.decl, conv = conventions(demo) || { params: [], presets: {} };
     this.conv = conv.params; this.presets = conv.presets;
     this.declared = decl.ab || null;
     const lecture = (this.presets.lecture || { set: {} }).set;
@@ -308,10 +308,13 @@ export class ABPane {
   }
 }
 
+// the conventions A/B can switch: the demo's own, or the page's (the same for every demo, said once)
+const conventions = (demo) => demo.decl.ab_conventions || window.__pbrAbConventions;
+
 // the hook: every demo gets the A/B toggle among its tools; a slide's `ab: {open: true}` shows it.
 // The A/B images are rendered by the server: the static copy (window.__pbrStatic) has no A/B mode.
 export function attach(demo) {
-  if (demo.deck.receiver || window.__pbrStatic || !demo.decl.ab_conventions) return null;
+  if (demo.deck.receiver || window.__pbrStatic || !conventions(demo)) return null;
   const pane = demo.addPane(new ABPane(demo), "plots");
   demo.controls.tools.append(pane.toggle);
   demo.probe.el.after(pane.probe);  // the A/B readout goes under the main probe
