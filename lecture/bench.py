@@ -329,7 +329,7 @@ def _trace_summary(path: Path, top: int = 16) -> dict:
 
 
 def bench_browser(results: dict, events: int = 240, demo: str = "ggx", plain: str = "input-roughness",
-                  navigations: int = 7, drags: int = 16):
+                  navigations: int = 11, drags: int = 16):
     """Headless Debian chromium against the server started as the README does (make serve).
 
     first_frame_ms: navigation (page load with the demo slide's URL) to its first painted frame,
