@@ -747,7 +747,9 @@ def render_page(classroom: bool = False) -> str:
             if decl.get("ab_conventions") == shared:
                 decl = {k: v for k, v in decl.items() if k != "ab_conventions"}
             # in single quotes: the JSON's double quotes need no escape
-            attrs += " data-demo='" + _attr(json.dumps(decl, separators=(",", ":"))) + "' class=\"has-demo\""
+            # text-table: the slide's text has a table (a wider text column, deck.css)
+            cls = "has-demo text-table" if "<table" in s.html else "has-demo"
+            attrs += " data-demo='" + _attr(json.dumps(decl, separators=(",", ":"))) + f"' class=\"{cls}\""
         # a slide's images load when it is shown, not with the page: the stills and texture maps
         # of other slides would otherwise take the render worker from the first frame
         text = s.html.replace("<img ", '<img loading="lazy" ') if "loading=" not in s.html else s.html

@@ -39,7 +39,7 @@ const STYLE = `
 .reveal .ab-probe th, .reveal .ab-probe td { padding: 0 6px 0 0; border: none; font-variant-numeric: tabular-nums; text-align: right; line-height: 1.2; }
 .reveal .ab-probe th { color: #999; font-weight: normal; }
 /* like the pixel readout: over the foot of the text column while it shows */
-.reveal .side > .ab-probe:has(table) { position: absolute; left: 0; right: 0; bottom: 0; z-index: 2; padding-top: 10px;
+.reveal .side > .ab-probe.has-table { position: absolute; left: 0; right: 0; bottom: 0; z-index: 2; padding-top: 10px;
   background: #191919; box-shadow: 0 -8px 12px #191919; }
 .ab-settings { display: flex; flex-direction: column; gap: 6px; min-width: 0; }
 .ab-settings[hidden] { display: none; }
@@ -127,7 +127,7 @@ export class ABPane {
     this.buildTable();
     for (const c of this.canvases) {
       c.addEventListener("mousemove", (e) => this.at(e, c));
-      c.addEventListener("mouseleave", () => { this.probeSeq = null; this.probe.replaceChildren(); });
+      c.addEventListener("mouseleave", () => { this.probeSeq = null; this.probe.replaceChildren(); this.probe.classList.remove("has-table"); });
     }
   }
 
@@ -294,6 +294,7 @@ export class ABPane {
     d.transport.send({ type: "ab_probe", view: d.id, seq: this.probeSeq, size, x, y, params: d.requestParams(), a: this.a, b: this.b });
   }
   showProbe(p) {
+    this.probe.classList.toggle("has-table", !!p.on_surface);  // (a class, not :has(): deck.css)
     if (!p.on_surface) { this.probe.textContent = "off the ball"; return; }
     const v3 = (a) => a.map((x) => fmt(x)).join(", ");
     const rows = [["", "A", "B", "|A \u2212 B|"],

@@ -15,7 +15,9 @@ export class PlotPanes {
     this.state = {};   // per plot kind: {inFlight, dirty, options, canvas, readout, data, ...}
     this.pins = {};    // per plot kind: [data, ...] (the lobe: [canvas, ...])
     this.els = {};
-    this.el = h("div", { class: "plots" });
+    // plots-0 / plots-1: a row with no plot or one plot (deck.css sizes its panes and plot for it)
+    const n = (demo.decl.plots || []).length;
+    this.el = h("div", { class: n < 2 ? `plots plots-${n}` : "plots" });
     for (const kind of demo.decl.plots || []) this.el.append(this.panel(kind));
   }
   bind() {}

@@ -14,13 +14,13 @@ export class Probe {
     this.idle = IDLE;
     this.el = h("div", { class: "probe" }, IDLE);
     this.onMove = (e) => this.at(e);
-    this.onLeave = () => (this.el.textContent = this.idle);
+    this.onLeave = () => this.text(this.idle);
   }
   // the line shown while no pixel is read (the A/B mode names its images too); null: the default
   setIdle(text) {
     const was = this.idle;
     this.idle = text || IDLE;
-    if (this.el.textContent === was) this.el.textContent = this.idle;
+    if (this.el.textContent === was) this.text(this.idle);
   }
   bind() { this.canvas.addEventListener("mousemove", this.onMove); this.canvas.addEventListener("mouseleave", this.onLeave); }
   unbind() { this.canvas.removeEventListener("mousemove", this.onMove); this.canvas.removeEventListener("mouseleave", this.onLeave); }
@@ -34,7 +34,7 @@ export class Probe {
     d.transport.send({ type: "probe", view: d.id, seq: ++d.auxSeq, size, x, y, params: d.requestParams() });
   }
   show(p) {
-    if (!p.on_surface) { this.el.textContent = p.message || "off the ball"; return; }
+    if (!p.on_surface) { this.text(p.message || "off the ball"); return; }
     const v3 = (a) => a.map((x) => x.toFixed(3)).join(", ");
     // scalars three to a row, then the RGB triples one to a row, then the conventions
     const pairs = [["n\u00b7l", fmt(p.NoL)], ["n\u00b7v", fmt(p.NoV)], ["n\u00b7h", fmt(p.NoH)], ["h\u00b7v", fmt(p.HoV)],
@@ -50,5 +50,7 @@ export class Probe {
     if (typeof p.energy_compensation === "boolean") conv.push(["energy compensation", p.energy_compensation ? "on" : "off"]);
     this.el.replaceChildren(h("table", {}, ...rows), conv.length ? h("div", { class: "probe-conv" },
       ...conv.flatMap(([k, v], i) => [i ? "; " : "", h("span", { class: "probe-key" }, k), " ", v])) : null);
+    this.el.classList.add("has-table");  // the readout's table lies over the foot of the text column (deck.css)
   }
+  text(t) { this.el.textContent = t; this.el.classList.remove("has-table"); }
 }

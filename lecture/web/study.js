@@ -147,7 +147,7 @@ export class Study {
       panel.scrollHeight - panel.clientHeight, panel.scrollWidth - panel.clientWidth,
       ...[...box.querySelectorAll(":scope > .plot-panel")].map((p) => PLOT_MIN_W - p.offsetWidth),
       ...[...box.querySelectorAll(":scope > .pane")].map(squeezed));
-    const put = (box) => { const probe = box.querySelector(":scope > .probe"); box.insertBefore(panel, probe); };
+    const put = (box) => { const probe = box.querySelector(":scope > .probe"); box.insertBefore(panel, probe); plots.classList.toggle("with-look", box === plots); };
     // a pane beside the panel stacks its caption under its image (deck.css): neither may be narrower than the image
     const squeezed = (pane) => {
       const c = pane.querySelector("canvas"), cap = pane.querySelector("figcaption");
