@@ -67,8 +67,10 @@ def test_opens_from_the_file_system_scrubs_and_makes_no_network_request(copy):
         page.wait_for_function(f"{demo} && {demo}.canvas.dataset.painted", timeout=30000)
 
         def frame():
-            b64 = page.evaluate(f"""() => {{ const c = {demo}.canvas;
-                const px = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+            # the frame canvas shows its bitmap as it is (bitmaprenderer): read through a 2D copy
+            b64 = page.evaluate(f"""() => {{ const c = {demo}.canvas, k = document.createElement('canvas');
+                k.width = c.width; k.height = c.height; const g = k.getContext('2d'); g.drawImage(c, 0, 0);
+                const px = g.getImageData(0, 0, c.width, c.height).data;
                 let s = ''; for (let i = 0; i < px.length; i += 8192) s += String.fromCharCode(...px.subarray(i, i + 8192));
                 return btoa(s); }}""")
             return np.frombuffer(base64.b64decode(b64), np.uint8).reshape(512, 512, 4)[..., :3].astype(int)

@@ -69,7 +69,10 @@ export class Demo extends EventTarget {
     const receiver = this.deck.receiver;
     this.host = host;
     this.canvas = h("canvas", { class: "frame", width: 512, height: 512, "aria-label": `${this.id} render` });
-    this.ctx2d = this.canvas.getContext("2d");
+    // the decoded frame becomes the canvas's picture as it is (no draw and no raster of a copy on
+    // the main thread; the compositor scales it); where bitmaprenderer is missing, a 2D canvas
+    this.bitmapCtx = this.canvas.getContext("bitmaprenderer");
+    this.ctx2d = this.bitmapCtx ? null : this.canvas.getContext("2d");
     this.still = h("img", { class: "frame still", alt: `${this.id} still` });
     this.scale = new ColorScale(this);
     this.probe = new Probe(this, this.canvas);
@@ -286,8 +289,8 @@ export class Demo extends EventTarget {
     if (stats.timeline.draws.length < 3) stats.timeline.draws.push([header.seq, performance.now()]);
     const bitmap_w = bitmap.width;
     if (this.canvas.width !== bitmap.width) { this.canvas.width = bitmap.width; this.canvas.height = bitmap.height; }
-    this.ctx2d.drawImage(bitmap.image, 0, 0);
-    bitmap.close();
+    if (this.bitmapCtx) this.bitmapCtx.transferFromImageBitmap(bitmap.image);
+    else { this.ctx2d.drawImage(bitmap.image, 0, 0); bitmap.close(); }
     this.frameHeader = header;
     this.render.classList.toggle("busy", !!header.busy);  // the server is loaded: drafts are lighter
     this.canvas.dataset.seq = header.seq;
