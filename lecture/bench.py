@@ -209,7 +209,7 @@ ws.onmessage = async (ev) => {
   const header = JSON.parse(new TextDecoder().decode(new Uint8Array(ev.data, 4, n)));
   if (header.seq === inFlight) inFlight = null;
   if (dirty) send();
-  // decoded as the deck decodes (demo.js decodeJpeg: WebCodecs' ImageDecoder where there is one)
+  // decoded as the deck decodes (frames.js decodeJpeg: WebCodecs' ImageDecoder where there is one)
   const bytes = new Uint8Array(ev.data, 4 + n);
   let img, close;
   if (typeof ImageDecoder === "function") {
@@ -328,7 +328,7 @@ def _trace_summary(path: Path, top: int = 16) -> dict:
     return out
 
 
-def bench_browser(results: dict, events: int = 240, demo: str = "ggx", plain: str = "input-roughness",
+def bench_browser(results: dict, events: int = 240, demo: str = "ggx", plain: str = "together-lighting",
                   navigations: int = 11, drags: int = 16):
     """Headless Debian chromium against the server started as the README does (make serve).
 

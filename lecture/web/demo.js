@@ -22,28 +22,9 @@ import { PlotPanes } from "./plotpanes.js";
 import { FramePane } from "./panes.js";
 import { Study } from "./study.js";
 import { attach as attachAB } from "./compare.js";
+import { decodeJpeg, frameCanvas } from "./frames.js";
 
 const DRAG_MS = 120, DRAG_SIZE = 320;
-
-// A frame's JPEG, decoded off the main thread: WebCodecs' ImageDecoder reads the socket's bytes as
-// they are (createImageBitmap needs a Blob, which Chromium registers with its browser process
-// first: an IPC round trip per frame); {image, width, close()}.
-export async function decodeJpeg(bytes) {
-  if (typeof ImageDecoder === "function") {
-    try {
-      const dec = new ImageDecoder({ data: bytes, type: "image/jpeg" });
-      const { image } = await dec.decode();
-      dec.close();
-      // its colour conversion to an ImageBitmap off the main thread too (drawImage of the
-      // VideoFrame itself converts on the main thread)
-      const bmp = await createImageBitmap(image);
-      image.close();
-      return { image: bmp, width: bmp.width, height: bmp.height, close: () => bmp.close() };
-    } catch (e) { /* a decoder that refuses: the Blob path below */ }
-  }
-  const bmp = await createImageBitmap(new Blob([bytes], { type: "image/jpeg" }));
-  return { image: bmp, width: bmp.width, height: bmp.height, close: () => bmp.close() };
-}
 
 export class Demo extends EventTarget {
   // deck: {transport, url, stats, receiver, initial, revealReady, afterFirstPaint()}
@@ -69,10 +50,7 @@ export class Demo extends EventTarget {
     const receiver = this.deck.receiver;
     this.host = host;
     this.canvas = h("canvas", { class: "frame", width: 512, height: 512, "aria-label": `${this.id} render` });
-    // the decoded frame becomes the canvas's picture as it is (no draw and no raster of a copy on
-    // the main thread; the compositor scales it); where bitmaprenderer is missing, a 2D canvas
-    this.bitmapCtx = this.canvas.getContext("bitmaprenderer");
-    this.ctx2d = this.bitmapCtx ? null : this.canvas.getContext("2d");
+    this.show = frameCanvas(this.canvas);
     this.still = h("img", { class: "frame still", alt: `${this.id} still` });
     this.scale = new ColorScale(this);
     this.probe = new Probe(this, this.canvas);
@@ -288,9 +266,7 @@ export class Demo extends EventTarget {
     stats.timeline.draws = stats.timeline.draws || [];
     if (stats.timeline.draws.length < 3) stats.timeline.draws.push([header.seq, performance.now()]);
     const bitmap_w = bitmap.width;
-    if (this.canvas.width !== bitmap.width) { this.canvas.width = bitmap.width; this.canvas.height = bitmap.height; }
-    if (this.bitmapCtx) this.bitmapCtx.transferFromImageBitmap(bitmap.image);
-    else { this.ctx2d.drawImage(bitmap.image, 0, 0); bitmap.close(); }
+    this.show(bitmap);
     this.frameHeader = header;
     this.render.classList.toggle("busy", !!header.busy);  // the server is loaded: drafts are lighter
     this.canvas.dataset.seq = header.seq;

@@ -11,6 +11,7 @@
 //   onFrame(header, payload), onError(header) -> true if the error was its own, reset() (reconnect)
 //   visible (bool)        false: it is hidden and requests nothing
 import { h } from "./dom.js";
+import { decodeJpeg, frameCanvas } from "./frames.js";
 
 const DRAG_MS = 120;
 
@@ -18,6 +19,7 @@ export class FramePane {
   constructor(demo, { slot, set = {}, label = "", sizes = [192, 320], className = "" }) {
     this.demo = demo; this.slot = slot; this.set = set; this.sizes = sizes;
     this.canvas = h("canvas", { class: `frame ${className}`.trim(), width: 256, height: 256 });
+    this.show = frameCanvas(this.canvas);
     this.el = h("figure", { class: `${className}-panel pane` }, this.canvas, h("figcaption", {}, label));
     this.inFlight = null; this.dirty = false; this.drawnSeq = -1; this.visible = true;
   }
@@ -37,12 +39,10 @@ export class FramePane {
     if (header.seq === this.inFlight) this.inFlight = null;
     if (this.dirty) this.request(d.moving());
     else if (this.moving) setTimeout(() => { if (this.inFlight === null && !this.dirty) this.request(false); }, DRAG_MS + 10);
-    const bmp = await createImageBitmap(new Blob([payload], { type: "image/jpeg" }));
-    if (header.seq <= this.drawnSeq) { bmp.close(); return; }
+    const frame = await decodeJpeg(payload);
+    if (header.seq <= this.drawnSeq) { frame.close(); return; }
     this.drawnSeq = header.seq;
-    if (this.canvas.width !== bmp.width) { this.canvas.width = bmp.width; this.canvas.height = bmp.height; }
-    this.canvas.getContext("2d").drawImage(bmp, 0, 0);
-    bmp.close();
+    this.show(frame);
     this.canvas.dataset.painted = header.seq;
   }
   // its own: its slot and seq (the main frame's seq numbers are another count: they can be equal)
