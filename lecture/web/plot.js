@@ -215,8 +215,13 @@
 
   function report(st) {
     st.minPx = Math.min(st.basePx ?? Infinity, st.markPx ?? Infinity);
-    const px = Number.isFinite(st.minPx) ? st.minPx.toFixed(2) : null;
-    if (st.canvas && px !== null && st.canvas.dataset.minTextPx !== px) st.canvas.dataset.minTextPx = px;
+    if (st.canvas) writeMinPx(st.canvas, st.minPx);
+  }
+  // the smallest text drawn, on the canvas for the page's report (written only when it changes: a
+  // drag redraws with the same sizes)
+  function writeMinPx(canvas, minPx) {
+    const px = Number.isFinite(minPx) ? minPx.toFixed(2) : null;
+    if (px !== null && canvas.dataset.minTextPx !== px) canvas.dataset.minTextPx = px;
   }
 
   function ensureHost(canvas, st) {
@@ -480,8 +485,7 @@
     if (!st) STATES.set(canvas, (st = { kind: data.kind, canvas }));
     st.data = data; st.pins = pins;
     if (data.kind === "polar") drawPolar(canvas, data, pins, st); else drawLine(canvas, data, pins, st);
-    const px = Number.isFinite(st.minPx) ? st.minPx.toFixed(2) : null;
-    if (px !== null && canvas.dataset.minTextPx !== px) canvas.dataset.minTextPx = px;
+    writeMinPx(canvas, st.minPx);
   }
   function redraw(canvas) { const st = STATES.get(canvas); if (st && st.data) draw(canvas, st.data, st.pins); }
 
