@@ -155,6 +155,7 @@ class Worker:
         if self._dead:
             raise WorkerDied(f"the worker died: {self._dead}")
         loop = asyncio.get_running_loop()
+        first = self._loop is not loop
         self._watch(loop)
         self._ids += 1
         fut = loop.create_future()
@@ -163,7 +164,8 @@ class Worker:
             self.conn.send((self._ids, fn, args))
         except (OSError, ValueError) as e:
             self._died(f"its pipe is closed ({e})")
-        self._read_available()  # an end that came before the reader was watching
+        if first:
+            self._read_available()  # an end that came before the reader was watching
         try:
             return await fut
         finally:
@@ -192,8 +194,9 @@ class Worker:
         return self._pid
 
     def ready(self) -> bool:
-        """Started and initialised (a spare's pipe has no reader yet: its note is read here)."""
-        if not self._ready.is_set() and not self._dead:
+        """Started, initialised and alive. A spare's pipe has no reader yet: its note, or its end
+        (a spare killed while it waits), is read here."""
+        if not self._dead and self._loop is None:
             self._read_available()
         return self._ready.is_set() and not self._dead
 
@@ -301,6 +304,8 @@ class Pool:
 
     def _ensure_async(self):
         """A spare takes the dead worker's place now; its own replacement starts in a thread."""
+        for s in list(self.spares):
+            s.ready()  # a spare that died while it waited is dropped (on_death), never promoted
         with self._lock:
             while len(self.active) < self.workers and self.spares:
                 s = self.spares.pop(0)
