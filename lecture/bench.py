@@ -333,7 +333,9 @@ def bench_browser(results: dict, events: int = 240, demo: str = "ggx", plain: st
     """Headless Debian chromium against the server started as the README does (make serve).
 
     first_frame_ms: navigation (page load with the demo slide's URL) to its first painted frame,
-    median over repeated navigations (the first, with a cold browser cache, is reported apart).
+    median over repeated navigations, each in a new browser context (a first visit: nothing in the
+    browser's cache; the server and the machine warm), the very first reported apart (a cold
+    server too); first_frame_ms_warm_cache: the same in one context (a reload, a second tab).
     slider_to_paint_ms: input event to the first paint of a frame at least that new, on the GGX
     slide with its live plots, a 60 Hz drag; the same on a slide with no plots is reported beside it.
     drag_frame_interval_ms: time between successive paints of the main render during that drag.
@@ -355,7 +357,17 @@ def bench_browser(results: dict, events: int = 240, demo: str = "ggx", plain: st
             if i < navigations - 1:
                 page.close()
         results["first_frame_ms"] = pct(firsts[1:], 50)
-        results["first_frame_ms_cold_cache"] = firsts[0]
+        results["first_frame_ms_cold_server"] = firsts[0]
+        ctx = b.new_context(viewport={"width": 1920, "height": 1080})
+        warm = []
+        for i in range(navigations):
+            p = ctx.new_page()
+            p.goto(f"{url}/?w={i}#/{demo}")
+            p.wait_for_function(f"window.__pbrStats && window.__pbrStats.firstFrame['{demo}'] !== undefined", timeout=30000)
+            warm.append(p.evaluate(f"window.__pbrStats.firstFrame['{demo}']"))
+            p.close()
+        results["first_frame_ms_warm_cache"] = pct(warm[1:], 50)
+        ctx.close()
         # navigating to the demo slide from another slide of the open deck
         page.evaluate("Reveal.slide(0)")
         page.wait_for_timeout(500)

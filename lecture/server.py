@@ -10,10 +10,13 @@ what is wrong on its own socket, and nothing else is disturbed.
 from __future__ import annotations
 
 import asyncio
+import functools
 import html
 import json
 import logging
 import os
+import re
+import stat
 import struct
 import time
 from collections import OrderedDict, deque
@@ -128,6 +131,18 @@ def create_app(render_workers: int | None = None, warm: bool = True, classroom=N
     app.state.render_pool, app.state.lobe_pool, app.state.heavy_pool = render_pool, lobe_pool, heavy_pool
     app.state.scheduler, app.state.metrics, app.state.sessions = scheduler, metrics, sessions
     app.mount("/static", CachedStaticFiles(directory=WEB, max_age=60), name="static")
+
+    @app.get("/vendor/reveal.js/theme/black.css")
+    async def theme_css():
+        css, _ = theme()
+        return Response(css, media_type="text/css", headers={"Cache-Control": "public, max-age=86400"})
+
+    @app.get("/vendor/theme-fonts/{name}")
+    async def theme_font(name: str):
+        data = theme()[1].get(name)
+        if data is None:
+            raise HTTPException(404, f"no font {name!r}")
+        return Response(data, media_type="font/" + name.rsplit(".", 1)[1], headers={"Cache-Control": "public, max-age=31536000, immutable"})
     for pkg in ("reveal.js", "katex", "uplot"):
         d = _vendor_dir(pkg)
         if d.is_dir():
@@ -361,19 +376,77 @@ class HeadAsGet:
         await self.app({**scope, "method": "GET"}, receive, send_head)
 
 
+@functools.lru_cache(maxsize=1)
+def theme() -> tuple[str, dict[str, bytes]]:
+    """reveal.js's black theme with its fonts as files: the npm build inlines four Source Sans Pro
+    faces as base64 (575 kB of its 580), which the browser parses with the stylesheet on every
+    page load, before any script runs; as files they are fetched once, when a face is first used,
+    and kept in the browser's cache."""
+    import base64
+    import hashlib
+    css = (_vendor_dir("reveal.js") / "theme" / "black.css").read_text()
+    fonts: dict[str, bytes] = {}
+
+    def out(m):
+        data = base64.b64decode(m.group(2))
+        name = f"{hashlib.sha1(data).hexdigest()[:16]}.{m.group(1)}"
+        fonts[name] = data
+        return f"url(/vendor/theme-fonts/{name})"
+    return re.sub(r"url\(data:font/(woff2?);base64,([A-Za-z0-9+/=]+)\)", out, css), fonts
+
+
+def theme_preloads() -> str:
+    """Preload links for the theme's upright and italic text face and its semibold headings: a slide
+    needs them at its first layout, and a font found only then is fetched only then."""
+    css, _ = theme()
+    links = []
+    for rule in re.findall(r"@font-face\{([^}]*)\}", css):
+        url = re.search(r"url\((/vendor/theme-fonts/[\w.]+)\)", rule)
+        weight, italic = re.search(r"font-weight:\s*(\d+)", rule), "italic" in rule
+        if url and weight and (weight.group(1) == "400" or not italic):
+            links.append(f'<link rel="preload" as="font" type="font/woff" href="{url.group(1)}" crossorigin>')
+    return "\n".join(links)
+
+
 class CachedStaticFiles(StaticFiles):
     """Front-end libraries are pinned by package-lock.json: the browser may keep them for a day.
     The page's own modules (``max_age=60``) are kept a minute: a reload or a new tab within it
-    starts without asking for twenty files again, and an edited module is live a minute later."""
+    starts without asking for twenty files again, and an edited module is live a minute later.
+
+    Files are answered from memory (read once, again when their size or mtime changes): Starlette's
+    FileResponse streams each file through worker threads, four thread hops per file, and a first
+    visit asks for some thirty at once while the same two cores parse the page."""
+
+    MAX_FILE = 4 << 20  # larger files (none today) are streamed as before
 
     def __init__(self, *args, max_age: int = 86400, **kwargs):
         super().__init__(*args, **kwargs)
         self.max_age = max_age
+        self._bytes: dict[str, tuple[tuple, bytes]] = {}
 
-    def file_response(self, *args, **kwargs):
-        response = super().file_response(*args, **kwargs)
+    async def get_response(self, path: str, scope) -> Response:
+        if scope["method"] not in ("GET", "HEAD"):
+            return await super().get_response(path, scope)
+        try:
+            full_path, st = self.lookup_path(path)  # a stat of a local file: no thread hop
+        except (OSError, ValueError):
+            raise HTTPException(status_code=404)
+        if not (st and stat.S_ISREG(st.st_mode)):
+            raise HTTPException(status_code=404)
+        return self.file_response(full_path, st, scope)
+
+    def file_response(self, full_path, stat_result, scope, status_code: int = 200) -> Response:
+        response = super().file_response(full_path, stat_result, scope, status_code)
         response.headers["Cache-Control"] = f"public, max-age={self.max_age}"
-        return response
+        ranged = any(k == b"range" for k, _ in scope.get("headers", ()))
+        if response.status_code == 304 or ranged or stat_result.st_size > self.MAX_FILE:
+            return response  # as Starlette answers it (a range, from the file)
+        key = (stat_result.st_mtime_ns, stat_result.st_size)
+        cached = self._bytes.get(str(full_path))
+        if cached is None or cached[0] != key:
+            cached = self._bytes[str(full_path)] = (key, Path(full_path).read_bytes())
+        headers = {k: v for k, v in response.headers.items() if k != "content-length"}
+        return Response(cached[1], status_code=status_code, headers=headers)
 
 
 class _TooLong(ValueError):
@@ -762,7 +835,8 @@ def render_page(classroom: bool = False) -> str:
         demo_ids += ";\nwindow.__pbrAbConventions = " + json.dumps(shared, separators=(",", ":")).replace("</", "<\\/")
     return PAGE.replace("{version}", __version__).replace("{demo_ids}", demo_ids).replace(
         "{boot}", (PRESENTER_BOOT if classroom else "") + BOOT).replace(
-        "{classroom}", CLASSROOM_SCRIPTS if classroom else "").replace("{sections}", "\n".join(sections)).replace("{modulepreload}", MODULEPRELOAD)
+        "{classroom}", CLASSROOM_SCRIPTS if classroom else "").replace("{sections}", "\n".join(sections)).replace("{modulepreload}", MODULEPRELOAD).replace(
+        "{fontpreload}", theme_preloads())
 
 
 def _attr(text: str) -> str:
@@ -770,10 +844,24 @@ def _attr(text: str) -> str:
     return text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;").replace("'", "&#x27;")
 
 
-# the page's ES modules (lecture/web/*.js but plot.js, a classic script) are fetched at once, not
-# one import level after another
-MODULEPRELOAD = "\n".join(f'<link rel="modulepreload" href="/static/{p.name}">'
-                          for p in sorted(WEB.glob("*.js")) if p.name not in ("plot.js", "classroom.js"))
+_IMPORT = re.compile(r'^\s*(?:import|export)\b[^;"]*?(?:from\s+)?"\./([\w.-]+\.js)"', re.M)
+
+
+def _imports(entry: str) -> list[str]:
+    """The ES modules ``entry`` loads (itself and what it imports, transitively), in lecture/web."""
+    seen: set[str] = set()
+    todo = [entry]
+    while todo:
+        name = todo.pop()
+        if name not in seen:
+            seen.add(name)
+            todo += _IMPORT.findall((WEB / name).read_text())
+    return sorted(seen)
+
+
+# the modules the page's entry (main.js) loads are fetched at once, not one import level after
+# another (the static copy's own entry and classroom.js are not among them)
+MODULEPRELOAD = "\n".join(f'<link rel="modulepreload" href="/static/{name}">' for name in _imports("main.js"))
 
 
 PAGE = """<!doctype html>
@@ -786,6 +874,7 @@ PAGE = """<!doctype html>
 <link rel="stylesheet" href="/vendor/reveal.js/reset.css">
 <link rel="stylesheet" href="/vendor/reveal.js/reveal.css">
 <link rel="stylesheet" href="/vendor/reveal.js/theme/black.css">
+{fontpreload}
 <link rel="stylesheet" href="/vendor/katex/katex.min.css">
 <link rel="stylesheet" href="/static/deck.css">
 <link rel="stylesheet" href="/vendor/uplot/uPlot.min.css">

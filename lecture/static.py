@@ -326,6 +326,9 @@ def static_page(page: str, stills: dict[str, str], demo_ids: list[str], steps: i
         raise StaticError("the page's entry module (/static/main.js) is not where lecture/static.py expects it")
     page = _MODULE.sub('<script src="static/deck.bundle.js"></script>', page)
     page = re.sub(r'<link rel="modulepreload"[^>]*>\n?', "", page)  # no module loads from file://
+    # the theme's fonts stay in its stylesheet as reveal.js ships it: a page opened from file:// may not
+    # load font files (Chromium refuses them to its null origin)
+    page = re.sub(r'<link rel="preload" as="font"[^>]*>\n?', "", page)
     page = page.replace('"/vendor/', '"vendor/').replace('"/static/', '"static/')
     if "/api/" in page or "ws://" in page:
         raise StaticError("the static page still names a server path (/api/ or ws://)")

@@ -66,6 +66,60 @@ def test_slide_images_load_when_shown_and_modules_are_kept_a_minute(client):
     assert client.get("/vendor/uplot/uPlot.iife.min.js").headers["cache-control"] == "public, max-age=86400"
 
 
+def test_theme_fonts_are_files_the_page_preloads(client):
+    """reveal.js's theme is served without its 575 kB of base64 fonts: each face it declares is a
+    file (cached for good: its name is its content's hash), and the page preloads the faces a slide
+    needs at its first layout (upright, italic, semibold)."""
+    import re
+    css = client.get("/vendor/reveal.js/theme/black.css")
+    assert css.status_code == 200 and css.headers["content-type"].startswith("text/css")
+    assert "base64" not in css.text and len(css.text) < 20000
+    faces = re.findall(r"@font-face\{[^}]*url\((/vendor/theme-fonts/[\w.]+)\)[^}]*font-weight:(\d+);font-style:(\w+)", css.text)
+    assert len(faces) == 4, faces
+    for url, weight, style in faces:
+        r = client.get(url)
+        assert r.status_code == 200 and r.headers["content-type"] == "font/woff" and r.content[:4] == b"wOFF", url
+        assert "immutable" in r.headers["cache-control"]
+    page = client.get("/").text
+    preloaded = set(re.findall(r'<link rel="preload" as="font" type="font/woff" href="([^"]+)" crossorigin>', page))
+    assert preloaded == {u for u, w, st in faces if w == "400" or st == "normal"}
+    assert client.get("/vendor/theme-fonts/nope.woff").status_code == 404
+
+
+def test_page_preloads_the_modules_its_entry_imports():
+    """Every module main.js loads, and no other (the static copy's entry is not the page's)."""
+    import re
+    from lecture.server import WEB, render_page
+    page = render_page()
+    pre = set(re.findall(r'<link rel="modulepreload" href="/static/([\w.-]+)">', page))
+    assert {"main.js", "demo.js", "transport.js", "plotpanes.js", "frames.js"} <= pre
+    assert "static-entry.js" not in pre and "static-source.js" not in pre and "classroom.js" not in pre
+    for name in pre:  # and what each imports is preloaded too
+        for dep in re.findall(r'^\s*import\b[^;"]*?(?:from\s+)?"\./([\w.-]+\.js)"', (WEB / name).read_text(), re.M):
+            assert dep in pre, (name, dep)
+
+
+def test_static_files_are_answered_from_memory_and_follow_edits(tmp_path):
+    """Files come from memory, with the same validators as from disk (304 on a matching ETag, a
+    range still answered from the file), and an edited file is served as it is now."""
+    from starlette.applications import Starlette
+    from starlette.routing import Mount
+    from lecture.server import CachedStaticFiles
+    (tmp_path / "a.js").write_text("one")
+    app = Starlette(routes=[Mount("/s", CachedStaticFiles(directory=tmp_path, max_age=60))])
+    with TestClient(app) as c:
+        r = c.get("/s/a.js")
+        assert r.status_code == 200 and r.text == "one" and r.headers["cache-control"] == "public, max-age=60"
+        assert c.get("/s/a.js", headers={"If-None-Match": r.headers["etag"]}).status_code == 304
+        part = c.get("/s/a.js", headers={"Range": "bytes=1-2"})
+        assert part.status_code == 206 and part.text == "ne"
+        (tmp_path / "a.js").write_text("two, edited")
+        r2 = c.get("/s/a.js")
+        assert r2.text == "two, edited" and r2.headers["etag"] != r.headers["etag"]
+        assert int(r2.headers["content-length"]) == len("two, edited")
+        assert c.get("/s/missing.js").status_code == 404 and c.get("/s/../x").status_code == 404
+
+
 def test_deck_api_declares_the_demos(client):
     deck = client.get("/api/deck").json()
     ggx = next(s for s in deck if s["id"] == DEMO)

@@ -40,6 +40,7 @@ export class Demo extends EventTarget {
     // seq numbers frames; auxSeq numbers probes, plots and pane frames
     this.seq = 0; this.auxSeq = 0; this.drawnSeq = -1; this.inFlight = null; this.dirty = false;
     this.version = 0; this.pendingInputs = []; this.requestedVersion = {};
+    this.framePainted = false; this.firstFrameWaiters = [];
     this.panes = {};
     const { params, errors } = deck.url.read(this.id, this.decl);
     this.params = params; this.urlErrors = errors;
@@ -115,6 +116,18 @@ export class Demo extends EventTarget {
     if (state.compare !== undefined && this.cmp) this.cmp.setVisible(state.compare);
     if (state.ab !== undefined && this.ab) this.ab.setState(state.ab);
     this.touch();
+  }
+  // fn once the first frame is on screen (or after a second, if no frame comes: a refused request)
+  afterFirstFrame(fn) {
+    if (this.framePainted) return fn();
+    this.firstFrameWaiters.push(fn);
+    clearTimeout(this.firstFrameTimer);
+    this.firstFrameTimer = setTimeout(() => this.firstFramePainted(), 1000);
+  }
+  firstFramePainted() {
+    this.framePainted = true;
+    clearTimeout(this.firstFrameTimer);
+    for (const fn of this.firstFrameWaiters.splice(0)) fn();
   }
   changed(name, value) { this.dispatchEvent(new CustomEvent("change", { detail: { name, value } })); }
 
@@ -291,6 +304,8 @@ export class Demo extends EventTarget {
         return true;
       });
       this.canvas.dataset.painted = header.seq;
+      // its plots wait for this paint (once reveal.js has laid the deck out: main.js says when, if later)
+      if (!this.framePainted && this.deck.revealReady) setTimeout(() => this.firstFramePainted(), 0);
     });
   }
 

@@ -99,6 +99,7 @@ Reveal.initialize({
     requestAnimationFrame(() => {
       if (!(initialDemo.id in stats.firstFrame)) stats.firstFrame[initialDemo.id] = performance.now();
       deck.afterFirstPaint();
+      setTimeout(() => initialDemo.firstFramePainted(), 0);
     });
   }
   let initial = true;

@@ -126,9 +126,20 @@ export class PlotPanes {
     if (header.seq < (st.drawnSeq || 0)) return;
     st.drawnSeq = header.seq;
     st.data = header.data;
-    PBRPlot.draw(st.canvas, header.data, this.pins[header.plot] || []);
-    st.canvas.dataset.seq = header.seq;
-    this.painted(header.plot, st.version);
+    // the slide's render comes first: until its first frame is on screen, its plots wait (their
+    // first draw builds a chart: tens of ms that would otherwise hold that frame back)
+    if (!this.demo.framePainted) {
+      if (!st.waiting) { st.waiting = true; this.demo.afterFirstFrame(() => { st.waiting = false; this.show(header.plot); }); }
+      return;
+    }
+    this.show(header.plot, header.seq);
+  }
+  show(kind, seq = this.state[kind].drawnSeq) {
+    const st = this.state[kind];
+    if (!st.data) return;
+    PBRPlot.draw(st.canvas, st.data, this.pins[kind] || []);
+    st.canvas.dataset.seq = seq;
+    this.painted(kind, st.version);
   }
   async onLobe(header, payload) {
     const st = this.state.lobe;
