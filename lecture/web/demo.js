@@ -142,7 +142,9 @@ export class Demo extends EventTarget {
     this.restAt = performance.now();
     clearTimeout(this.refineTimer);
     this.deck.url.flush();  // the link is current as soon as the slider rests
-    this.requestFrame();
+    // the resting frame goes out now, even while the last draft is still out: it is needed either
+    // way, and waiting for that draft first added a draft's round trip to every settle
+    this.requestFrame(this.inFlightDraft);
     for (const kind of this.plots.kinds()) if (kind === "lobe") this.plots.request(kind);
   }
   // a slider is moving: an input in the last DRAG_MS, and not let go since
@@ -199,8 +201,8 @@ export class Demo extends EventTarget {
     const px = Math.max(r.width, 64) * (window.devicePixelRatio || 1);
     return (this.sizeCache = Math.min(1024, Math.max(128, Math.floor(px / 64) * 64)));
   }
-  requestFrame() {
-    if (this.inFlight !== null) { this.dirty = true; return; }
+  requestFrame(evenIfOut = false) {
+    if (this.inFlight !== null && !evenIfOut) { this.dirty = true; return; }
     // while a slider moves, frames come at a lower resolution (less to render, send and
     // decode); once it rests, the full-resolution frame of the final state follows
     const full = this.frameSize();
@@ -215,7 +217,7 @@ export class Demo extends EventTarget {
     if (plots.length) msg.plots = plots;
     this.requestedVersion[msg.seq] = this.version;
     if (this.transport.send(msg)) {
-      this.inFlight = msg.seq; this.dirty = false; this.sentAt = performance.now();
+      this.inFlight = msg.seq; this.inFlightDraft = moving; this.dirty = false; this.sentAt = performance.now();
       for (const p of Object.values(this.panes)) p.request(moving);  // the extra panes follow
     } else this.plots.unbundle(plots);
   }
