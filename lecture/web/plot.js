@@ -231,6 +231,7 @@
     const host = document.createElement("div");
     host.className = "pbr-uplot";
     canvas.after(host);
+    canvas.classList.add("under-chart");
     st.host = host;
     canvas.addEventListener("mousemove", (e) => cursorAt(canvas, e));
     canvas.addEventListener("mouseleave", () => st.u && st.u.setCursor({ left: -10, top: -10 }));
@@ -396,7 +397,7 @@
     const { sc, Wc, Hc } = st.layout;
     const r = sc.ratio, W = Math.round(Wc * r), H = Math.round(Hc * r);
     if (canvas.width !== W || canvas.height !== H) { canvas.width = W; canvas.height = H; }
-    const g = canvas.getContext("2d");
+    const g = canvas.getContext("2d", { alpha: false });  // opaque: it fills its background
     g.clearRect(0, 0, W, H); g.fillStyle = BG; g.fillRect(0, 0, W, H);
     const fpx = Math.round(sc.tick * r), lh = fpx * 1.25;
     g.font = `${fpx}px sans-serif`; g.textBaseline = "alphabetic";
