@@ -329,7 +329,7 @@ def _trace_summary(path: Path, top: int = 16) -> dict:
 
 
 def bench_browser(results: dict, events: int = 240, demo: str = "ggx", plain: str = "together-lighting",
-                  navigations: int = 11, drags: int = 16):
+                  navigations: int = 11, drags: int = 40):
     """Headless Debian chromium against the server started as the README does (make serve).
 
     first_frame_ms: navigation (page load with the demo slide's URL) to its first painted frame,
@@ -407,6 +407,7 @@ def bench_browser(results: dict, events: int = 240, demo: str = "ggx", plain: st
             results["settle_ms_p50"] = pct(settles, 50)
             results["settle_ms_p95"] = pct(settles, 95)
             results["settle_drags"] = len(settles)
+            results["settle_ms_max"] = max(settles)
         # a performance trace of one more drag: where chromium's time goes
         trace = ROOT / "build" / "drag-trace.json"
         trace.parent.mkdir(parents=True, exist_ok=True)
