@@ -380,8 +380,8 @@ class HeadAsGet:
 def theme() -> tuple[str, dict[str, bytes]]:
     """reveal.js's black theme with its fonts as files: the npm build inlines four Source Sans Pro
     faces as base64 (575 kB of its 580), which the browser parses with the stylesheet on every
-    page load, before any script runs; as files they are fetched once, when a face is first used,
-    and kept in the browser's cache."""
+    page load, before any script runs; as files (named by their hash) they are fetched once and
+    kept in the browser's cache."""
     import base64
     import hashlib
     css = (_vendor_dir("reveal.js") / "theme" / "black.css").read_text()
@@ -401,10 +401,10 @@ def theme_preloads() -> str:
     css, _ = theme()
     links = []
     for rule in re.findall(r"@font-face\{([^}]*)\}", css):
-        url = re.search(r"url\((/vendor/theme-fonts/[\w.]+)\)", rule)
+        url = re.search(r"url\((/vendor/theme-fonts/[\w]+\.(woff2?))\)", rule)
         weight, italic = re.search(r"font-weight:\s*(\d+)", rule), "italic" in rule
         if url and weight and (weight.group(1) == "400" or not italic):
-            links.append(f'<link rel="preload" as="font" type="font/woff" href="{url.group(1)}" crossorigin>')
+            links.append(f'<link rel="preload" as="font" type="font/{url.group(2)}" href="{url.group(1)}" crossorigin>')
     return "\n".join(links)
 
 
