@@ -13,6 +13,7 @@
 uniform vec2 u_size;
 uniform int u_mode;
 uniform ivec2 u_grid;   // cells in theta (0 to 90 degrees) and in phi (0 to 360 degrees)
+uniform sampler2D u_dirs;  // u_mode 3: pixel (x, y) reads l at texel (x, y), v at (x, y + height)
 out vec4 frag;
 
 const float HALF_PI = 1.57079632679490;
@@ -35,6 +36,16 @@ vec4 imageSlice(vec3 N, vec3 X, vec3 Y) {
 void main() {
     vec3 N = vec3(0.0, 0.0, 1.0), X = vec3(1.0, 0.0, 0.0), Y = vec3(0.0, 1.0, 0.0);
     if (u_mode == 2) { frag = imageSlice(N, X, Y); return; }
+    if (u_mode == 3) {
+        // u_mode 3: the BRDF at given directions (the plots of lecture.lab.brdfplots): f(l, v), l and
+        // v read from u_dirs; alpha 1 where both are above the horizon, f = 0 (and alpha 0) where not
+        // (a BRDF is defined over the upper hemispheres; Nicodemus et al. 1977)
+        ivec2 at = ivec2(gl_FragCoord.xy);
+        vec3 L = texelFetch(u_dirs, at, 0).xyz;
+        vec3 V = texelFetch(u_dirs, at + ivec2(0, int(u_size.y)), 0).xyz;
+        frag = (L.z > 0.0 && V.z > 0.0) ? vec4(brdf_BRDF(L, V, N, X, Y), 1.0) : vec4(0.0);
+        return;
+    }
     float tv = (floor(gl_FragCoord.x) + 0.5) / u_size.x * HALF_PI;
     vec3 V = u_mode == 0 ? vec3(sin(tv), 0.0, cos(tv)) : N;
     float dt = HALF_PI / float(u_grid.x), dp = TWO_PI / float(u_grid.y);

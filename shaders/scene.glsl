@@ -368,6 +368,64 @@ vec3 irradianceSH(vec3 d) {
          + u_env_sh[7] * (d.x * d.z) + u_env_sh[8] * (d.x * d.x - d.y * d.y));
 }
 
+#ifdef USER_BRDF
+// A BRDF of one's own under the environment: no split sum (its tables are the lecture's BRDF's),
+// the reflectance equation itself by Monte Carlo, L_o = int f L (n.l) dl ~ 1/N sum f L (n.l) / p:
+// USER_IBL_SAMPLES Hammersley points, half cosine-weighted (p_c = n.l / pi), half through GGX's D at
+// the lecture's roughness (p_g = D (n.h) / (4 v.h); the user's lobe is unknown, the slider's is a
+// guess), combined by the balance heuristic (Veach 1997: p = (p_c + p_g) / 2, unbiased for any BRDF:
+// the cosine half covers the hemisphere). Each sample reads the environment's mip whose texel
+// matches its solid angle, 1 / (N p) (filtered importance sampling, Colbert and Krivanek 2007), so
+// the few samples give a smooth, slightly blurred result instead of noise. The same points at every
+// pixel: the frame is deterministic.
+const int USER_IBL_SAMPLES = 64;
+uniform samplerCube u_env_src;  // the environment itself, box-filtered mips
+uniform float u_env_src_size;   // its face size
+
+float radicalInverse(uint b) {
+    b = (b << 16u) | (b >> 16u);
+    b = ((b & 0x55555555u) << 1u) | ((b & 0xAAAAAAAAu) >> 1u);
+    b = ((b & 0x33333333u) << 2u) | ((b & 0xCCCCCCCCu) >> 2u);
+    b = ((b & 0x0F0F0F0Fu) << 4u) | ((b & 0xF0F0F0F0u) >> 4u);
+    b = ((b & 0x00FF00FFu) << 8u) | ((b & 0xFF00FF00u) >> 8u);
+    return float(b) * 2.3283064365386963e-10;
+}
+
+vec3 userIBL(vec3 n, vec3 v) {
+    vec3 T, B;
+    sphereTangents(n, T, B);
+    float a = max(alphaFromRoughness(roughness, alpha_remap), 0.02);
+    float NoV = max(dot(n, v), MIN_NOV);
+    const int HALF = USER_IBL_SAMPLES / 2;
+    float omegaP = 4.0 * PI / (6.0 * u_env_src_size * u_env_src_size);
+    float maxLod = log2(u_env_src_size);
+    vec3 sum = vec3(0.0);
+    for (int i = 0; i < USER_IBL_SAMPLES; i++) {
+        int j = i / 2;
+        float u1 = (float(j) + 0.5) / float(HALF), u2 = radicalInverse(uint(j));
+        float phi = 2.0 * PI * u2;
+        vec3 l;
+        if (i % 2 == 0) {  // cosine-weighted
+            float r = sqrt(u1);
+            l = T * (r * cos(phi)) + B * (r * sin(phi)) + n * sqrt(max(1.0 - u1, 0.0));
+        } else {           // the half vector through GGX's D, reflected about it
+            float c = sqrt((1.0 - u1) / (1.0 + (a * a - 1.0) * u1)), st = sqrt(max(1.0 - c * c, 0.0));
+            vec3 h = T * (st * cos(phi)) + B * (st * sin(phi)) + n * c;
+            l = reflect(-v, h);
+        }
+        float NoL = dot(n, l);
+        if (NoL <= 0.0) continue;
+        vec3 h = normalize(l + v);
+        float NoH = max(dot(n, h), 0.0), VoH = max(dot(v, h), 1e-4);
+        float pdf = 0.5 * (NoL / PI + D_GGX(NoH, max(1.0 - NoH * NoH, 0.0), a) * NoH / (4.0 * VoH));
+        float lod = clamp(0.5 * log2(1.0 / (float(USER_IBL_SAMPLES) * pdf * omegaP)), 0.0, maxLod);
+        vec3 Li = textureLod(u_env_src, envDirection(l), lod).rgb;
+        sum += userBRDF(l, v, n) * Li * (NoL / pdf);
+    }
+    return env_intensity * sum / float(USER_IBL_SAMPLES);
+}
+#endif
+
 vec2 brdfLUT(float NoV, float rough) {
     // row / column i holds the value at i / (size - 1): texel centres
     vec2 uv = vec2(NoV, rough) * ((u_lut_size - 1.0) / u_lut_size) + 0.5 / u_lut_size;
@@ -379,6 +437,11 @@ vec4 lutAverage(float rough) {
 }
 
 vec3 iblRadiance(vec3 n, vec3 v, out vec3 diffuse, out vec3 specular) {
+#ifdef USER_BRDF
+    diffuse = vec3(0.0);
+    specular = userIBL(n, v);
+    return specular;
+#endif
     float NoV = max(dot(n, v), MIN_NOV);
     vec3 r = reflect(-v, n);
     float rough = sqrt(alphaFromRoughness(roughness, alpha_remap));  // the table's roughness

@@ -111,10 +111,8 @@ def test_the_lectures_names_and_the_brdfs_never_meet(gl):
     assert lecture[..., :3][inside].max() < 10 and not np.allclose(lecture[..., :3][inside], raw[..., :3][inside])
 
 
-def test_a_brdf_is_lit_by_the_point_lights_only(gl):
+def test_a_brdf_takes_no_material_maps(gl):
     b = brdffile.load(BRDF_DIR / "ggx_d.brdf")
-    with pytest.raises(RenderError, match="lit by the point lights"):
-        gl.render(state(b, lighting="ibl"), 16, brdf=b)
     with pytest.raises(RenderError, match="material_maps=off"):
         gl.render(state(b, material_maps="albedo"), 16, brdf=b)
 

@@ -113,6 +113,39 @@ def test_a_brdf_compiles_in_a_worker_and_its_frames_are_its_own(client):
         assert h["type"] == "error" and "names no BRDF this page sent" in h["message"]
 
 
+def test_a_brdfs_plots_and_lobe_and_environment_over_the_socket(client):
+    with client.websocket_connect("/ws") as ws:
+        r = send_brdf(ws, LAMBERT)
+        base = {"view": EXERCISE, "brdf": r["digest"], "params": {"brdf_gain": 2.0, "light_theta": 30}}
+        # the polar plot: yours (gain / pi, flat) beside the lecture's D (the exercise's term)
+        ws.send_text(json.dumps({**base, "type": "plot", "seq": 1, "plot": "polar"}))
+        h, _ = reply_of(ws, "plot")
+        yours, ours = h["data"]["series"]
+        assert yours["label"].startswith("yours") and ours["label"] == "the lecture's D"
+        y = np.array(yours["y"])
+        assert np.allclose(y[np.array(h["data"]["x"]) < 89.0], 2.0 / np.pi, rtol=1e-4)
+        # the directional albedo: E = gain for a Lambertian gain / pi, above 1: energy made, and said
+        ws.send_text(json.dumps({**base, "type": "plot", "seq": 2, "plot": "albedo"}))
+        h, _ = reply_of(ws, "plot")
+        assert np.allclose(h["data"]["series"][0]["y"], 2.0, rtol=2e-3) and h["data"]["energy_made"] is True
+        # the 3D lobe: its values from a render worker, drawn by the lobe worker; the readout's values are yours
+        ws.send_text(json.dumps({**base, "type": "lobe", "seq": 3, "options": {"size": 128}}))
+        h, img = reply_of(ws, "lobe")
+        assert img.shape == (128, 128, 3) and img.std() > 5
+        assert np.allclose([p[3] for p in h["pick"]], 2.0 / np.pi, rtol=1e-3)
+        # the environment lights it: brighter with the sky than without
+        frames = {}
+        for seq, lighting in ((4, "point"), (5, "both")):
+            ws.send_text(json.dumps({**base, "type": "frame", "seq": seq, "size": 64,
+                                     "params": {**base["params"], "lighting": lighting, "brdf_gain": 0.5}}))
+            frames[lighting] = reply_of(ws, "frame")[1].astype(float)
+        assert frames["both"][24:40, 24:40].mean() > frames["point"][24:40, 24:40].mean() + 10
+        # a plot the user's BRDF has no data for is refused by name
+        ws.send_text(json.dumps({**base, "type": "plot", "seq": 6, "plot": "tone_curve"}))
+        h, _ = next_message(ws)
+        assert h["type"] == "error" and "not allowed here" in h["message"]
+
+
 def test_a_compile_error_comes_back_with_its_line_and_the_drivers_message(client):
     with client.websocket_connect("/ws") as ws:
         r = send_brdf(ws, BAD)

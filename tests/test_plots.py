@@ -82,7 +82,7 @@ def test_lobe_peak_is_the_mirror_direction(theta, phi):
 @pytest.mark.parametrize("term", ["full", "specular", "D", "G", "F"])
 def test_isotropic_lobe_is_symmetric_about_the_plane_of_incidence(term):
     P = validate({"roughness": 0.4, "light_theta": 40.0, "light_phi": 25.0, "metalness": 0.5})
-    dirs, _, _ = lobe._directions(P, 64)
+    dirs, _, _ = lobe.directions(P, 64)
     vals = lobe.lobe_values(P, dirs, term=term)
     u, n = plotdata.plane_basis(P)
     p = np.cross(n, u)  # normal of the plane of incidence
@@ -97,7 +97,7 @@ def test_isotropic_lobe_is_symmetric_about_the_plane_of_incidence(term):
 def test_symmetry_test_can_fail():
     """The symmetry check above detects an asymmetric function on the same mesh."""
     P = validate({"light_theta": 40.0, "light_phi": 25.0})
-    dirs, _, _ = lobe._directions(P, 64)
+    dirs, _, _ = lobe.directions(P, 64)
     u, n = plotdata.plane_basis(P)
     p = np.cross(n, u)
     vals = 1.0 + dirs @ p

@@ -34,7 +34,8 @@ class Environment:
     i / (levels - 1), face size face_size >> i (level 0 is the environment itself): the
     prefiltered mip chain, one texture per level (see level_lod); ``level_data``: those levels as
     arrays (6, s, s, 3) as computed; ``sh`` (9, 3) for E / pi; ``lut``: the BRDF table texture
-    (``lut_array``)."""
+    (``lut_array``); ``source``: the environment cube with box-filtered mips (what a user's BRDF
+    is importance sampled with, shaders/scene.glsl userIBL)."""
 
     def __init__(self, ctx, equirect: np.ndarray, face_size: int = FACE_SIZE, levels: int = LEVELS,
                  samples: int = PREFILTER_SAMPLES, lut_size: int = LUT_SIZE, restore=None):
@@ -57,6 +58,7 @@ class Environment:
         to_cube = ctx.program(vertex_shader=vs, fragment_shader=source("ibl_cube.frag"))
         prefilter = ctx.program(vertex_shader=vs, fragment_shader=source("ibl_prefilter.frag"))
         cube = None
+        self.source = None  # the environment itself with box-filtered mips: the prefilter's and a user BRDF's source
         self.levels, self.level_data = [], []
         try:
             src.use(0)
@@ -78,6 +80,7 @@ class Environment:
                 prefilter["u_count"] = min(len(smp), 128)
                 cube.use(0)
                 self._add_level(self._render_faces(prefilter, face_size >> i))
+            self.source, cube = cube, None
         finally:
             for obj in (src, to_cube, prefilter, cube):
                 if obj is not None:
@@ -126,4 +129,6 @@ class Environment:
     def release(self):
         for tex in self.levels:
             tex.release()
+        if self.source is not None:
+            self.source.release()
         self.lut.release()

@@ -27,7 +27,7 @@ BACKGROUND = (0.11, 0.11, 0.12)  # the demo's background (lecture.gpu.render.BAC
 OVERLAY_RESOLUTION = 20
 
 
-def _directions(P, resolution):
+def directions(P, resolution):
     """Unit directions on the upper hemisphere: a pole and rings of constant theta, with extra
     rings and meridians across the mirror direction (a near-mirror lobe is a fraction of a
     degree wide). The meridians are symmetric about the plane of incidence."""
@@ -76,7 +76,7 @@ def lobe_mesh(P, *, term=None, resolution=64, cos_weighted=False, log=False, sca
     """(points (N, 3), faces (M, 3) triangle indices, values (N,)) in the local frame n = +z.
     A point is its direction v times the radius value / top, top = ``scale`` or the largest
     value (so the lobe fits the unit ball; log: 3 decades below the top map to 0..1)."""
-    dirs, nth, nph = _directions(P, resolution)
+    dirs, nth, nph = directions(P, resolution)
     values = lobe_values(P, dirs, term=term, cos_weighted=cos_weighted)
     top = float(scale) if scale else float(values.max(initial=0.0))
     top = top if top > 0 else 1.0
@@ -189,20 +189,29 @@ def _camera(pl, P, azimuth, elevation):
 
 
 def render_lobe(P, *, size=(512, 512), term=None, overlay=(), azimuth=0.0, elevation=20.0, fmt="png",
-                cos_weighted=False, log=False, resolution=64) -> bytes:
+                cos_weighted=False, log=False, resolution=64, values=None, label=None) -> bytes:
     """The lobe of ``term`` (default P['view']; 'full' = f_r) as PNG or JPEG bytes. ``overlay``:
-    further parameter sets drawn as wireframes in other colours, on the same radial scale."""
+    further parameter sets drawn as wireframes in other colours, on the same radial scale.
+    ``values``: the lobe's values at directions(P, resolution) computed elsewhere (a BRDF of one's
+    own, on the GPU: lecture.lab.brdfplots.lobe_values), named ``label``; the overlays then show
+    the lecture's ``term``."""
     if fmt not in FORMATS and fmt != "rgb":  # rgb: the pixels themselves (the static copy encodes them)
         raise plotdata.PlotError(f"fmt={fmt!r} is not a known format: allowed {', '.join(FORMATS)}")
     size = (int(size[0]), int(size[1]))
+    name = plotdata.resolve_term(P, term)
+    dirs, nth, nph = directions(P, resolution)
+    own = values is not None
+    if not own:
+        values = lobe_values(P, dirs, term=name, cos_weighted=cos_weighted)
+    else:
+        values = np.asarray(values, float)
+        if values.shape != (dirs.shape[0],):
+            raise plotdata.PlotError(f"values of shape {values.shape}: the lobe has {dirs.shape[0]} directions")
     st = _plotter(size)
     pl = st["pl"]
-    name = plotdata.resolve_term(P, term)
-    dirs, nth, nph = _directions(P, resolution)
-    values = lobe_values(P, dirs, term=name, cos_weighted=cos_weighted)
     extra = []
     for Q in overlay:
-        d2, t2, p2 = _directions(Q, OVERLAY_RESOLUTION)
+        d2, t2, p2 = directions(Q, OVERLAY_RESOLUTION)
         extra.append((d2, _faces(t2, p2), lobe_values(Q, d2, term=term, cos_weighted=cos_weighted)))
     top = max([float(values.max(initial=0.0))] + [float(e[2].max(initial=0.0)) for e in extra])
     top = top if top > 0 else 1.0
@@ -218,7 +227,7 @@ def render_lobe(P, *, size=(512, 512), term=None, overlay=(), azimuth=0.0, eleva
         lut.log_scale = False
         lobe.mapper.scalar_range = (0.0, cmax)
     sym, _, unit = plotdata.TERM_LABEL[name]
-    label = sym + (" (n.l)" if cos_weighted else "") + (f" in {unit}" if unit else " (unitless)")
+    label = (label or sym) + (" (n.l)" if cos_weighted else "") + (f" in {unit}" if unit else " (unitless)")
     st["bar"].SetTitle(label)  # quantity and unit, centred over the bar at the bottom
     # arrows: n, l and the mirror direction r = 2 (n.l) n - l
     l = plotdata.light_dir(P)
@@ -242,7 +251,8 @@ def render_lobe(P, *, size=(512, 512), term=None, overlay=(), azimuth=0.0, eleva
     # short lines: at a readable size (text_px) the image holds about 20 characters a line
     st["text"].SetText(2, f"light {P['light_theta']:g} deg\nalpha {alpha:.2g}"
                         + ("\nradius: log, 3 decades" if log else "")
-                        + (f"\n+ {len(extra)} overlay(s)" if extra else ""))
+                        + (f"\nwire: lecture's {plotdata.TERM_LABEL[name][0]}" if own and extra else
+                           f"\n+ {len(extra)} overlay(s)" if extra else ""))
     _camera(pl, P, azimuth, elevation)
     pl.render()
     img = pl.screenshot(return_img=True)

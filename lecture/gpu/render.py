@@ -63,6 +63,9 @@ MAX_SIZE = 4096
 UNITS.update({"u_albedo_map": 9, "u_material_map": 10})  # material maps (scene.glsl materialAt)
 UNITS["u_value"] = 11  # a numeric frame's luminance and coverage, read by numeric.frag
 UNITS["u_lut_avg"] = 12  # the split sum's table's averages (scene.glsl lutAverage)
+UNITS["u_dirs"] = 13  # the directions a user's BRDF is evaluated at (furnace.frag, mode 3)
+UNITS["u_env_src"] = 14  # the environment itself, mipmapped: a user's BRDF's importance sampling (scene.glsl)
+MAX_EVAL = 1 << 18  # directions of one brdf_eval
 
 
 MAX_USER_PROGRAMS = 8  # compiled variants of users' BRDFs kept per renderer (least recently used go)
@@ -315,14 +318,54 @@ class Renderer:
         gl.checked(self.ctx)
         return out
 
+    def brdf_eval(self, P: dict, brdf: BrdfFile, l, v) -> np.ndarray:
+        """A user's BRDF at given directions on the GPU (shaders/furnace.frag, mode 3): f(l_i, v_i) in
+        the frame n = +z, X = +x, Y = +y, its parameters as P has them; l and v (m, 3) or (3,) each
+        (broadcast), unit vectors. Returns (m, 3) float64: 0 where l or v is below the horizon."""
+        l, v = np.broadcast_arrays(np.atleast_2d(np.asarray(l, np.float32)), np.atleast_2d(np.asarray(v, np.float32)))
+        m = l.shape[0]
+        if not (1 <= m <= MAX_EVAL) or l.shape[1] != 3:
+            raise RenderError(f"{m} directions of shape {l.shape}: allowed 1 to {MAX_EVAL} directions (m, 3)")
+        w = 1024  # fixed: a read-back target per row count, not per count of directions
+        rows = -(-m // w)
+        dirs = np.zeros((2 * rows, w, 4), np.float32)
+        dirs[:rows].reshape(-1, 4)[:m, :3] = l
+        dirs[rows:].reshape(-1, 4)[:m, :3] = v
+        gl.checked(self.ctx)
+        old, self._brdf = self._brdf, brdf
+        try:
+            prog = self._user_program("furnace", False, (), (), brdf)
+        finally:
+            self._brdf = old
+        for name, value in (("u_size", (float(w), float(rows))), ("u_mode", 3), ("u_grid", (1, 1)),
+                            *brdf.uniforms(P).items()):
+            if name in prog:
+                prog[name].value = value
+        tex = self.ctx.texture((w, 2 * rows), 4, dirs.tobytes(), dtype="f4")
+        tex.filter = (self.ctx.NEAREST, self.ctx.NEAREST)
+        key = ("eval", w, rows)
+        if key not in self._fbos:
+            self.scratch_fbo().use()
+            self._fbos[key] = self.ctx.framebuffer([self.ctx.renderbuffer((w, rows), 4, dtype="f4")])
+        fbo = self._fbos[key]
+        try:
+            tex.use(UNITS["u_dirs"])
+            fbo.use()
+            self.ctx.viewport = (0, 0, w, rows)
+            self._fullscreen(prog)
+            out = np.frombuffer(fbo.read(components=4, dtype="f4"), "f4").reshape(-1, 4)[:m, :3]
+        finally:
+            self.scratch_fbo().use()
+            tex.release()
+        gl.checked(self.ctx)
+        return out.astype(np.float64)
+
     @contextlib.contextmanager
     def using_brdf(self, brdf: BrdfFile | None, P: dict):
         """Draw with the user's BRDF as f_r (None: the lecture's own) until the block ends. It is lit
-        by the point lights: image-based lighting and the material maps are the lecture's BRDF's."""
+        by the point lights and the environment (importance sampled: scene.glsl userIBL); the
+        material maps are the lecture's BRDF's."""
         if brdf is not None:
-            if P["lighting"] != "point":
-                raise RenderError(f"lighting={P['lighting']} is not available for {brdf.name}: a BRDF of your "
-                                  "own is lit by the point lights (lighting=point)")
             if P.get("material_maps", "off") != "off":
                 raise RenderError(f"material_maps={P['material_maps']} is not available for {brdf.name}: its "
                                   "parameters are its sliders (material_maps=off)")
@@ -691,7 +734,7 @@ class Renderer:
             tex.use(UNITS["u_dfg"])
             tex_avg.use(UNITS["u_dfg_avg"])
             prog["u_dfg_size"].value = float(size)
-        if P["lighting"] != "point" and ("u_env_lo" in prog_names or "u_env_sky" in prog_names):
+        if P["lighting"] != "point" and not prog_names.isdisjoint(("u_env_lo", "u_env_sky", "u_env_src")):
             env = self.environment(P["environment"], P=P)
             lo, hi, mix = level_lod(P, env.n_levels)
             env.levels[int(lo)].use(UNITS["u_env_lo"])
@@ -708,6 +751,9 @@ class Renderer:
                     prog[name].value = value
             if "u_env_sh" in prog_names:
                 prog["u_env_sh"].write(env.sh.astype("f4").tobytes())
+            if "u_env_src" in prog_names:  # a user's BRDF, importance sampled (scene.glsl userIBL)
+                env.source.use(UNITS["u_env_src"])
+                prog["u_env_src_size"].value = float(env.face_size)
 
     def render(self, P: dict, size: int = 512, raw: bool = False, mesh=None, brdf: BrdfFile | None = None):
         """The display image (uint8, H x W x 4 RGBX, row 0 at the top) or, with raw=True, the linear

@@ -30,7 +30,7 @@ from lecture.deck.slides import SLIDES_DIR, load_deck
 from lecture.gpu import gl, lobe, plotfig
 from lecture.gpu.render import Renderer
 from lecture.gpu.still import GAP, compose, effective_supersample, png_bytes, render_image
-from lecture.lab import ab, brdfcheck
+from lecture.lab import ab, brdfcheck, brdfplots
 from lecture.lab.ab import Comparison, compare, frame_header, probe
 from lecture.model import describe, plotdata, scene, textures
 from lecture.model.conventions import conventions, jsonable
@@ -172,9 +172,18 @@ def job_brdf_compile(brdf, P: dict, size: int = 32) -> dict:
     return {"compile_ms": (time.perf_counter() - t0) * 1e3}
 
 
-def job_plot(kind: str, P: dict, options: dict) -> str:
-    """The plot's data, already as JSON text: the server sends the same text to every waiter."""
+def job_plot(kind: str, P: dict, options: dict, brdf=None) -> str:
+    """The plot's data, already as JSON text: the server sends the same text to every waiter. With
+    a user's BRDF, its values from the GPU beside the lecture's term (lecture.lab.brdfplots)."""
+    if brdf is not None:
+        return json.dumps(brdfplots.plot_data(_renderer, kind, P, brdf, **options), separators=(",", ":"))
     return json.dumps(plotdata.plot_data(kind, P, **options), separators=(",", ":"))
+
+
+def job_brdf_lobe_values(P: dict, options: dict, brdf) -> list:
+    """A render worker's half of a user's BRDF's 3D lobe: its values at the lobe's directions (the
+    lobe worker, which has no GL context, draws them: job_lobe with options values)."""
+    return brdfplots.lobe_values(_renderer, P, brdf, cos_weighted=bool(options.get("cos_weighted"))).tolist()
 
 
 def job_lobe(P: dict, options: dict) -> tuple[bytes, list]:

@@ -15,7 +15,7 @@ from fastapi import WebSocket, WebSocketDisconnect
 
 from lecture.deck.slides import SLIDES_DIR, SlideError, load_deck
 from lecture.gpu.lobe import text_px
-from lecture.lab import ab
+from lecture.lab import ab, brdfplots
 from lecture.model import brdffile
 from lecture.model.brdffile import BrdfCompileError, BrdfError, BrdfFile
 from lecture.model.params import VIEWS, ParamError, validate
@@ -219,6 +219,8 @@ class Session(Client):
                               f"in {BRDF_WAIT_S:g} s", info)
         if error is not None:
             return self.error(f"{info['type']} failed: {type(error).__name__}: {error}", info)
+        if info.get("stage") == "values":  # a user's BRDF's lobe: its values, now drawn by the lobe worker
+            return self._lobe_of_values(job, result)
         base = {"type": info["type"], "view": info["view"], "seq": info["seq"]}
         if info["type"] == "frame":
             meta, data = result
@@ -247,6 +249,17 @@ class Session(Client):
             data, pick = result
             h = json.dumps({**base, "pick": pick, "text_px": text_px(job.args[1].get("size", (512, 512)))}).encode()
             self._post(job.slot, True, (struct.pack("<I", len(h)) + h, data))
+
+    def _lobe_of_values(self, job: Job, values: list):
+        P, options, brdf = job.args
+        info = {k: v for k, v in job.info.items() if k != "stage"}
+        term = options.get("term") or _exercise_term(_demo(info["view"]))
+        drawn = {**options, "values": values, "label": "yours", "overlay": (P,), "term": term}
+        try:
+            self.scheduler.submit(self, Job(job.slot, job.key + ("drawn",), "lobe", jobs.job_lobe, (P, drawn),
+                                            kind="lobe", info=info))
+        except Refused as e:
+            self.error(str(e), info)
 
     async def _send_loop(self):
         try:
@@ -318,9 +331,6 @@ class Session(Client):
         (``plots: [{plot, options, seq}]``, at most MAX_BUNDLED): each is queued as if sent on its
         own, with the frame's validated parameters; a bad one gets its own error."""
         plots = msg["plots"]
-        if frame.info.get("brdf") is not None:
-            return self.error("plots of a BRDF of your own are not available: the plots show the lecture's terms",
-                              {"view": msg.get("view"), "type": "plot"})
         if not isinstance(plots, list) or len(plots) > MAX_BUNDLED:
             return self.error(f"plots must be a list of at most {MAX_BUNDLED} plot requests "
                               "{plot, options, seq}", {"view": msg.get("view"), "type": "plot"})
@@ -330,6 +340,8 @@ class Session(Client):
                            {"view": msg.get("view"), "type": "plot"})
                 continue
             sub = {**p, "type": "plot", "view": msg["view"]}
+            if frame.info.get("brdf") is not None:
+                sub["brdf"] = frame.info["brdf"].digest
             try:
                 self.scheduler.submit(self, self._job(sub, P=frame.args[0]))
             except Refused as e:
@@ -353,6 +365,8 @@ class Session(Client):
         if brdf is not None and P is None:
             P = _validated_brdf(demo, brdf, msg.get("params", {}))
             pk = params_key(P) + "|brdf " + brdf.digest  # a BRDF's frames are its own, whatever the values
+        elif brdf is not None:
+            pk = params_key(P) + "|brdf " + brdf.digest
         elif P is None:
             P, pk = _validated(demo, msg["view"], msg.get("params", {}))
         else:
@@ -380,8 +394,9 @@ class Session(Client):
         digest = msg.get("brdf")
         if digest is None:
             return None
-        if kind not in ("frame", "probe", "brdf_check"):
-            raise BadRequest(f"type={kind} is not available for a BRDF of your own: frame, probe or brdf_check")
+        if kind not in ("frame", "probe", "brdf_check", "plot", "lobe"):
+            raise BadRequest(f"type={kind} is not available for a BRDF of your own: frame, probe, plot, lobe "
+                             "or brdf_check")
         brdf = self.brdfs.get(msg["view"])
         if brdf is None or brdf.digest != digest:
             raise BadRequest("brdf names no BRDF this page sent: send its text first ({type: brdf, view, seq, "
@@ -548,12 +563,27 @@ def _plot_job(msg, demo, P, pk, info) -> Job:
                          f"{', '.join(p for p in demo.plots if p != 'lobe') or 'none'}")
     info["plot"] = plot
     options = _plot_options(msg.get("options", {}), P)
+    brdf = info["brdf"]
+    if brdf is not None:
+        if plot not in brdfplots.PLOTS:
+            raise BadRequest(f"plot={plot} is not available for a BRDF of your own: one of "
+                             f"{', '.join(brdfplots.PLOTS)}")
+        options.setdefault("term", _exercise_term(demo))
     return Job(("plot", info["view"], plot), ("plot", plot, pk, json.dumps(options, sort_keys=True)),
-               "render", jobs.job_plot, (plot, P, options), kind="plot", info=info)
+               "render", jobs.job_plot, (plot, P, options, brdf), kind="plot", info=info, retry=brdf is None)
+
+
+def _exercise_term(demo) -> str | None:
+    """The lecture's term a BRDF of one's own is plotted against: its exercise's (D, G, F, specular)."""
+    return (demo.exercise or {}).get("term")
 
 
 def _lobe_job(msg, demo, P, pk, info) -> Job:
     options = _lobe_options(msg.get("options", {}), P)
+    if info["brdf"] is not None:  # its values on the GPU first (a render worker), then drawn (_lobe_of_values)
+        info["stage"] = "values"
+        return Job(("lobe", info["view"]), ("lobe", pk, json.dumps(options, sort_keys=True)), "render",
+                   jobs.job_brdf_lobe_values, (P, options, info["brdf"]), kind="lobe", info=info, retry=False)
     return Job(("lobe", info["view"]), ("lobe", pk, json.dumps(options, sort_keys=True)), "lobe",
                jobs.job_lobe, (P, options), kind="lobe", info=info)
 

@@ -222,7 +222,7 @@ export class Demo extends EventTarget {
     if (moving) msg.draft = true;  // a frame that the resting one will replace: lighter JPEG
     if (this.exercise) this.exercise.decorate(msg);  // drawn with the user's BRDF while it is on the ball
     // the 2D plots of this state ride in the same message (one send and one parse per input)
-    const plots = this.transport.bundles && !msg.brdf ? this.plots.bundle(msg.seq) : [];
+    const plots = this.transport.bundles ? this.plots.bundle(msg.seq) : [];  // with the user's BRDF too
     if (plots.length) msg.plots = plots;
     this.requestedVersion[msg.seq] = this.version;
     if (this.transport.send(msg)) {

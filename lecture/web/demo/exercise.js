@@ -73,6 +73,8 @@ export class ExercisePane {
     if (user) this.demo.changed("exercise", this.visible);
     if (v && this.digest === null && this.compileSeq === null) this.compile();
     // opened by the user: the ball shows the exercise's term, the one the check compares
+    // and the plots take the row under it (the A/B lab's row otherwise): yours against the lecture's term
+    if (v && user && this.demo.ab && this.demo.ab.visible) this.demo.ab.setVisible(false, true);
     if (v && user && this.demo.decl.views.includes(this.ex.term)) this.demo.set("view", this.ex.term);
     else this.demo.touch();
   }
@@ -100,7 +102,7 @@ export class ExercisePane {
     if (had) this.compile();
   }
   active() { return this.visible && this.onBall && this.digest !== null; }
-  // the demo's frame request, drawn with this BRDF (its digest, its parameters' values); no plots
+  // the demo's frame and plot requests, drawn with this BRDF (its digest, its parameters' values)
   decorate(msg) {
     if (!this.active()) return;
     msg.brdf = this.digest;

@@ -147,6 +147,7 @@ export class PlotPanes {
     const msg = { type: kind === "lobe" ? "lobe" : "plot", view: demo.id, seq: ++demo.auxSeq, params: demo.requestParams() };
     if (kind === "lobe") msg.options = { azimuth: ((st.az % 360) + 360) % 360, elevation: st.el, size: 320 };
     else { msg.plot = kind; msg.options = st.options; }
+    if (demo.exercise) demo.exercise.decorate(msg);  // the user's BRDF beside the lecture's term while it is on the ball
     if (demo.transport.send(msg)) { st.inFlight = msg.seq; st.dirty = false; st.version = demo.version; }
   }
   onPlot(header) {

@@ -108,7 +108,7 @@ function yRange(data, specs) {
     return [sc.bottom || top * 1e-3, top];
   }
   if (["curve_G", "curve_F", "curve_F_edge", "tone_curve"].includes(data.kind)) return [0, 1.05];
-  if (data.kind === "albedo") return [0, 1.08];
+  if (data.kind === "albedo") return [0, Math.max(1.08, (sc.top || 0) * 1.02)];  // a BRDF of one's own may pass 1
   const top = Math.max(...specs.flatMap((s) => finite(s.y)), 1e-12);
   return [Math.min(0, ...specs.flatMap((s) => finite(s.y))), top * 1.08];
 }
