@@ -19,10 +19,10 @@ from lecture.export import handout, static
 from lecture.export.figures import export
 from lecture.export.handout import HandoutError
 from lecture.export.static import StaticError
-from lecture.gpu import gl
+from lecture.gpu import gl, plotfig
 from lecture.gpu.render import BACKGROUND, Renderer
 from lecture.gpu.still import png_bytes, render_image, save_png
-from lecture.lab import ab, brdfcheck
+from lecture.lab import ab, brdfcheck, brdfplots
 from lecture.model import brdffile, display
 from lecture.model.brdffile import BrdfCompileError, BrdfError
 from lecture.model.conventions import jsonable
@@ -217,9 +217,17 @@ def cmd_brdf(args):
         "theta_v_deg": theta, "rgb": [[float(c) for c in e] for e in E]}
     if args.slice:
         side["image_slice"] = _write_slice(r, P, b, Path(args.slice))
+    written = [str(out)] + ([args.slice] if args.slice else [])
+    if args.plot:  # the polar plot: the file's BRDF beside the lecture's term
+        term = args.term if args.term in ("D", "G", "F", "specular") else "full"
+        data = brdfplots.plot_data(r, "polar", P, b, term=term)
+        Path(args.plot).write_bytes(plotfig.figure("polar", P, data=data))
+        side["polar_plot"] = {"file": Path(args.plot).name, "title": data["title"], "x_deg": data["x"],
+                              "series": [{"label": s["label"], "y": s["y"]} for s in data["series"]]}
+        written.append(args.plot)
     sidecar = out.with_suffix(".json")
     sidecar.write_text(json.dumps(side, indent=2) + "\n")
-    print(f"wrote {out}{' and ' + args.slice if args.slice else ''} and {sidecar}")
+    print(f"wrote {', '.join(written)} and {sidecar}")
 
 
 SLICE_SIZE = 256
@@ -386,6 +394,7 @@ def main(argv=None):
     p.add_argument("--size", type=_size, default=512, help="image size in pixels (square), 1 to 4096")
     p.add_argument("--out", required=True, help="output PNG (the sidecar is the same name with .json)")
     p.add_argument("--slice", metavar="FILE.png", help="also BRDF Explorer's image slice: theta_h against theta_d")
+    p.add_argument("--plot", metavar="FILE.png", help="also the polar plot: the file's BRDF beside the lecture's term")
     p.set_defaults(fn=cmd_brdf, argv=None)
     p = sub.add_parser("brdf-check", prog="pbr-lecture brdf check",
                        help="(written `pbr-lecture brdf check`) a .brdf file against the lecture's D, G, F or "

@@ -139,8 +139,15 @@ def test_brdf_renders_a_file_with_its_sidecar(tmp_path, capsys):
     own = tmp_path / "own.brdf"
     own.write_text("analytic\n::begin parameters\nfloat gain 0 4 1\n::end parameters\n::begin shader\n"
                    "vec3 BRDF(vec3 L, vec3 V, vec3 N, vec3 X, vec3 Y) { return vec3(gain); }\n::end shader\n")
-    assert main(["brdf", str(own), "--set", "gain=2", "--size", "32", "--out", str(tmp_path / "own.png")]) == 0
-    assert json.loads((tmp_path / "own.json").read_text())["params"]["brdf_gain"] == 2.0
+    assert main(["brdf", str(own), "--set", "gain=2", "--size", "32", "--out", str(tmp_path / "own.png"),
+                 "--plot", str(tmp_path / "polar.png")]) == 0
+    side = json.loads((tmp_path / "own.json").read_text())
+    assert side["params"]["brdf_gain"] == 2.0
+    # the polar plot: the file's BRDF (2 /sr, flat) beside the lecture's full f_r, as a figure
+    yours, ours = side["polar_plot"]["series"][:2]
+    assert yours["label"].startswith("yours") and ours["label"].startswith("the lecture's f_r")
+    assert np.allclose(np.asarray(yours["y"])[np.abs(side["polar_plot"]["x_deg"]) < 89], 2.0, rtol=1e-5)
+    assert Image.open(tmp_path / "polar.png").size[0] >= 800
 
 
 def test_a_compile_error_and_a_refused_file_name_their_line(tmp_path, capsys):

@@ -46,14 +46,15 @@ def _diff_label(kind, P, Q):
 
 
 def figure(kind: str, P: dict, fmt: str = "png", *, overlay=(), size=(6.4, 4.8), dpi=200,
-           term=None, cos_weighted=False, log=False, at=None) -> bytes:
+           term=None, cos_weighted=False, log=False, at=None, data=None) -> bytes:
     """The plot as PNG, SVG or PDF bytes (matplotlib, Agg, no pyplot). ``overlay``: further
-    parameter sets drawn in other colours, labelled by what differs. Same input, same bytes."""
+    parameter sets drawn in other colours, labelled by what differs. ``data``: the plot's data made
+    elsewhere (a BRDF of one's own: lecture.lab.brdfplots) instead of plot_data's. Same input, same bytes."""
     if fmt not in FORMATS:
         raise PlotError(f"fmt={fmt!r} is not a known format: allowed {', '.join(FORMATS)}")
 
     kw = dict(term=term, cos_weighted=cos_weighted, log=log)
-    main = plot_data(kind, P, at=at, **kw)
+    main = data if data is not None else plot_data(kind, P, at=at, **kw)
     others = [(plot_data(kind, Q, **kw), _diff_label(kind, P, Q)) for Q in overlay]
     rc = {"svg.hashsalt": SVG_HASHSALT, "svg.fonttype": "path", "pdf.compression": 6,
           "font.size": 9, "axes.titlesize": 10, "path.simplify": False}

@@ -24,7 +24,7 @@ from lecture.model.params import validate
 
 PLOTS = ("polar", "albedo")
 ALBEDO_ANGLES = 16          # view angles of E(v): theta_v = (i + 1/2) / 16 * 90 degrees
-YOURS = "#f2f2f2"           # your curve: the foreground's colour, solid; the lecture's keeps its own
+YOURS = None                # your curve: the foreground's colour (the page's, a figure's), solid
 # the lecture's terms as .brdf files (shaders/brdfs; tested equal to the built-in views): what the
 # albedo plot integrates beside yours; any other term: cook_torrance.brdf, the full f_r
 LECTURE_FILES = {"D": "ggx_d.brdf", "G": "schlick_ggx_g.brdf", "F": "fresnel_schlick.brdf",
@@ -59,6 +59,8 @@ def _polar(renderer, P, brdf, term, cos_weighted, log, at) -> dict:
     for s in ours:
         s["label"] = f"the lecture's {s['label']}"
         s["dash"] = list(plotdata.DASHES[1])
+        if s.get("channel") is None:
+            s["color"] = plotdata.OVERLAY_COLORS[0]
     yours = plotdata._series(name, mine, YOURS)
     for s in yours:
         s["dash"] = []
