@@ -368,8 +368,8 @@ vec3 irradianceSH(vec3 d) {
          + u_env_sh[7] * (d.x * d.z) + u_env_sh[8] * (d.x * d.x - d.y * d.y));
 }
 
-#ifdef USER_BRDF
-// A BRDF of one's own under the environment: no split sum (its tables are the lecture's BRDF's),
+#if defined(USER_BRDF) && defined(USER_IBL)
+// A BRDF of one's own under the environment (USER_IBL: only in the programs of frames it lights): no split sum (its tables are the lecture's BRDF's),
 // the reflectance equation itself by Monte Carlo, L_o = int f L (n.l) dl ~ 1/N sum f L (n.l) / p:
 // USER_IBL_SAMPLES Hammersley points, half cosine-weighted (p_c = n.l / pi), half through GGX's D at
 // the lecture's roughness (p_g = D (n.h) / (4 v.h); the user's lobe is unknown, the slider's is a
@@ -439,7 +439,11 @@ vec4 lutAverage(float rough) {
 vec3 iblRadiance(vec3 n, vec3 v, out vec3 diffuse, out vec3 specular) {
 #ifdef USER_BRDF
     diffuse = vec3(0.0);
+#ifdef USER_IBL
     specular = userIBL(n, v);
+#else
+    specular = vec3(0.0);  // not lit by the environment (lighting point): never reached
+#endif
     return specular;
 #endif
     float NoV = max(dot(n, v), MIN_NOV);

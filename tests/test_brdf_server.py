@@ -17,7 +17,7 @@ from waiting import receive, wait_for
 
 from lecture.model import brdffile
 from lecture.serve.app import create_app
-from lecture.serve.session import BRDF_WAIT_S, LIVE_DEADLINE_S
+from lecture.serve.session import BRDF_WAIT_S, LIVE_DEADLINE_S, USER_IBL_SIZE
 
 EXERCISE = "your-shader"
 OTHER = "ggx"
@@ -140,8 +140,13 @@ def test_a_brdfs_plots_and_lobe_and_environment_over_the_socket(client):
                                      "params": {**base["params"], "lighting": lighting, "brdf_gain": 0.5}}))
             frames[lighting] = reply_of(ws, "frame")[1].astype(float)
         assert frames["both"][24:40, 24:40].mean() > frames["point"][24:40, 24:40].mean() + 10
+        # at most USER_IBL_SIZE under the environment (64 samples a pixel), any size with the point lights
+        for seq, lighting, size in ((6, "ibl", USER_IBL_SIZE), (7, "point", 512)):
+            ws.send_text(json.dumps({**base, "type": "frame", "seq": seq, "size": 512,
+                                     "params": {**base["params"], "lighting": lighting}}))
+            assert reply_of(ws, "frame")[1].shape[:2] == (size, size)
         # a plot the user's BRDF has no data for is refused by name
-        ws.send_text(json.dumps({**base, "type": "plot", "seq": 6, "plot": "tone_curve"}))
+        ws.send_text(json.dumps({**base, "type": "plot", "seq": 8, "plot": "tone_curve"}))
         h, _ = next_message(ws)
         assert h["type"] == "error" and "not allowed here" in h["message"]
 

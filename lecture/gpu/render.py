@@ -181,6 +181,7 @@ class Renderer:
         # variants are held against in tests/test_variants.py; slower on llvmpipe)
         self.specialise = True
         self._brdf: BrdfFile | None = None  # the user's BRDF of the frame being drawn (using_brdf)
+        self._brdf_ibl = False  # and whether that frame is lit by the environment
         self._user_programs: OrderedDict = OrderedDict()
 
     # -- programs -------------------------------------------------------------------------------
@@ -190,7 +191,8 @@ class Renderer:
         on first use and kept, so each frame's shader does only the work its frame shows;
         ``extra``: further defines. The probe uses the generic program (no spec: uniforms)."""
         if self._brdf is not None and kind in ("sphere", "mesh"):
-            return self._user_program(kind, probe, spec, extra, self._brdf)
+            # its environment's sampling loop only in the programs of frames lit by the environment
+            return self._user_program(kind, probe, spec, extra + (("USER_IBL",) if self._brdf_ibl else ()), self._brdf)
         key = (kind, probe, spec, extra)
         if key not in self._programs:
             t0 = time.perf_counter()
@@ -370,10 +372,11 @@ class Renderer:
                 raise RenderError(f"material_maps={P['material_maps']} is not available for {brdf.name}: its "
                                   "parameters are its sliders (material_maps=off)")
         old, self._brdf = self._brdf, brdf
+        old_ibl, self._brdf_ibl = self._brdf_ibl, P["lighting"] != "point"
         try:
             yield
         finally:
-            self._brdf = old
+            self._brdf, self._brdf_ibl = old, old_ibl
 
     def _vao(self, P, prog, mesh=None):
         if P["shape"] == "sphere" and mesh is None:

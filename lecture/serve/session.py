@@ -498,6 +498,7 @@ _demos_of: list = [None, {}]
 RATE, BURST = 400.0, 400.0  # messages per second per socket (token bucket); more are coalesced
 
 
+USER_IBL_SIZE = 384  # the largest frame of a user's BRDF under the environment (about 0.3 s on llvmpipe)
 BRDF_WAIT_S = 10.0  # after a BRDF of a socket's hung (or killed) its worker: that socket's next BRDF waits this
 
 
@@ -517,6 +518,10 @@ def _frame_job(msg, demo, P, pk, info) -> Job:
     info["slot"] = slot
 
     brdf = info["brdf"]
+    if brdf is not None and P["lighting"] != "point":
+        # a user's BRDF under the environment: 64 samples a pixel (scene.glsl userIBL), so its frames
+        # stay within the deadline on a busy CPU at this size; the page scales it to its canvas
+        size = min(size, USER_IBL_SIZE)
 
     def frame_job(size):
         return Job(("frame", info["view"], slot), ("frame", pk, size, "jpeg", quality), "render",
