@@ -189,8 +189,31 @@ struct Terms {
     vec3 Li;           // the irradiance from the light on a surface facing it, intensity / distance^2 (the deck's L_i)
 };
 
-// V(p, l): 1 where the segment from p to the light misses the occluding sphere, 0 where it hits it.
+#ifdef SHADOW_MAP
+// The key light's shadow map (shape shadow_scene; lecture.gpu.render draws it, shaders/shadow.frag):
+// the distance from the light to the nearest surface through each texel. p is shadowed where it lies
+// further from the light than that, by more than a bias (the map's texels are finite, the surface
+// between their centres is not where the texel's distance was taken). Nearest texel, no filtering:
+// its edges show the map's resolution. Off the map (outside the light's view): lit.
+uniform sampler2D u_shadow_map;
+uniform mat4 u_light_vp;
+uniform vec3 u_shadow_light;   // the key light's position, as the pass that drew the map had it
+uniform float u_shadow_bias;   // lecture.model.shadows.SHADOW_BIAS
+float shadowMapVisibility(vec3 p) {
+    vec4 c = u_light_vp * vec4(p, 1.0);
+    vec2 uv = c.xy / c.w * 0.5 + 0.5;
+    if (c.w <= 0.0 || any(lessThan(uv, vec2(0.0))) || any(greaterThan(uv, vec2(1.0)))) return 1.0;
+    float stored = texture(u_shadow_map, uv).r;
+    return length(p - u_shadow_light) - u_shadow_bias > stored ? 0.0 : 1.0;
+}
+#endif
+
+// V(p, l): 1 where the segment from p to the light misses the occluding sphere, 0 where it hits it
+// (with a shadow map: the key light's, from the map; the fill light is not shadowed).
 float visibility(vec3 p, vec3 lightPos) {
+#ifdef SHADOW_MAP
+    return lightPos == u_shadow_light ? shadowMapVisibility(p) : 1.0;
+#endif
     if (!occluder) return 1.0;
     vec3 d = lightPos - p;
     float len = length(d);

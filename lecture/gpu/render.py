@@ -14,7 +14,7 @@ import trimesh
 
 from lecture.gpu import gl, ibl
 from lecture.gpu.shaders import source, source_with
-from lecture.model import environment
+from lecture.model import environment, shadows
 from lecture.model.brdffile import BrdfCompileError, BrdfFile, compile_errors, describe
 from lecture.model.dfg import dfg_tables, table_key
 from lecture.model.display import exposureStops, nice_ceiling, resolve_display
@@ -65,6 +65,7 @@ UNITS["u_value"] = 11  # a numeric frame's luminance and coverage, read by numer
 UNITS["u_lut_avg"] = 12  # the split sum's table's averages (scene.glsl lutAverage)
 UNITS["u_dirs"] = 13  # the directions a user's BRDF is evaluated at (furnace.frag, mode 3)
 UNITS["u_env_src"] = 14  # the environment itself, mipmapped: a user's BRDF's importance sampling (scene.glsl)
+UNITS["u_shadow_map"] = 15  # the key light's shadow map (shape shadow_scene)
 MAX_EVAL = 1 << 18  # directions of one brdf_eval
 
 
@@ -128,6 +129,8 @@ def _mesh(shape: str):
     """Positions and smooth vertex normals of a trimesh shape, scaled into the unit ball."""
     if shape == "icosphere":
         m = trimesh.creation.icosphere(subdivisions=2, radius=1.0)
+    elif shape == "shadow_scene":
+        return mesh_arrays(shadows.scene_mesh())
     elif shape == "torus":
         m = trimesh.creation.torus(major_radius=0.7, minor_radius=0.3)
         m.apply_transform(trimesh.transformations.rotation_matrix(np.radians(60), [1, 0, 0]))
@@ -182,6 +185,8 @@ class Renderer:
         self.specialise = True
         self._brdf: BrdfFile | None = None  # the user's BRDF of the frame being drawn (using_brdf)
         self._brdf_ibl = False  # and whether that frame is lit by the environment
+        self._shadow = None  # (key, texture, framebuffer) of the shadow scene's shadow map
+        self._shadow_prog = self._shadow_vao = None
         self._user_programs: OrderedDict = OrderedDict()
 
     # -- programs -------------------------------------------------------------------------------
@@ -473,9 +478,14 @@ class Renderer:
             spec = variant(P, mode, output)
         elif not probe and output == 2:
             extra = ("NUMERIC_OUT",)  # what OUTPUT 2 defines in a variant
+        shadowed = mesh is None and P["shape"] == "shadow_scene" and P["shadow_map"]
+        if shadowed:
+            extra = extra + ("SHADOW_MAP",)
         prog = self.program("mesh" if is_mesh else "sphere", probe, spec, extra)
         self._set_uniforms(prog, P, size, output, mode, scale)
         self._bind_textures(P, prog)
+        if shadowed:
+            self._shadow_map(P, prog)
         backdrop = None
         if not probe and output in (1, 2) and P["lighting"] != "point" and P["view"] == "full":
             backdrop = self._backdrop(P, size, display_variant(P, mode) if self.specialise else (), mode, scale)
@@ -507,6 +517,53 @@ class Renderer:
             self.ctx.enable(self.ctx.DEPTH_TEST)
         vao.render(vertices=count)
         self.ctx.disable(self.ctx.DEPTH_TEST)
+
+    def _shadow_map(self, P, prog) -> None:
+        """The key light's shadow map of the shadow scene (shaders/shadow.vert, shadow.frag: the
+        distance to the nearest back face through each texel), drawn when the light or the map's
+        size changes, bound for prog with the light's view-projection."""
+        size = int(P["shadow_map_size"])
+        light = tuple(float(c) for c in keyLight(P))
+        vp = shadows.lightViewProjection(P).astype("f4")
+        key = (light, size)
+        cached = self._shadow
+        if cached is None or cached[0] != key:
+            if self._shadow_prog is None:
+                self._shadow_prog = self.ctx.program(vertex_shader=source("shadow.vert"),
+                                                     fragment_shader=source("shadow.frag"))
+                data = _mesh("shadow_scene")
+                self._shadow_vao = self.ctx.vertex_array(
+                    self._shadow_prog, [(self.ctx.buffer(data.tobytes()), "3f 36x", "in_position")])
+            if cached is not None and cached[1].size != (size, size):
+                self.scratch_fbo().use()
+                _release_framebuffer(cached[2])
+                cached = None
+            if cached is None:
+                tex = self.ctx.texture((size, size), 1, dtype="f4")
+                tex.filter = (self.ctx.NEAREST, self.ctx.NEAREST)
+                tex.repeat_x = tex.repeat_y = False
+                fbo = self.ctx.framebuffer([tex], self.ctx.depth_renderbuffer((size, size)))
+            else:
+                tex, fbo = cached[1], cached[2]
+            sp = self._shadow_prog
+            sp["u_light_vp"].write(vp.T.tobytes())  # column-major
+            sp["u_light_pos"].value = light
+            fbo.use()
+            self.ctx.viewport = (0, 0, size, size)
+            fbo.clear(1e30, 0.0, 0.0, 0.0, depth=1.0)
+            self.ctx.enable(self.ctx.DEPTH_TEST | self.ctx.CULL_FACE)
+            self.ctx.cull_face = "front"
+            self._shadow_vao.render()
+            self.ctx.disable(self.ctx.DEPTH_TEST | self.ctx.CULL_FACE)
+            self.ctx.cull_face = "back"
+            self._shadow = (key, tex, fbo)
+        names = self._reads[prog][1]
+        if "u_light_vp" not in names:  # a view that reads no visibility (n_dot_l, a term)
+            return
+        self._shadow[1].use(UNITS["u_shadow_map"])
+        prog["u_light_vp"].write(vp.T.tobytes())
+        prog["u_shadow_light"].value = light
+        prog["u_shadow_bias"].value = shadows.SHADOW_BIAS
 
     # what the top of the last frame is remembered by: a drag of any other parameter keeps it
     _GUESS_KEYS = ("view", "display", "log_scale", "shape", "lighting", "environment", "normal_map",

@@ -244,8 +244,16 @@ PARAMS: dict[str, Param] = {p.name: p for p in [
        help="Second point light: distance from the centre of the ball."),
     _p("fill_intensity", "float", 0.0, label="Fill light intensity", min=0.0, max=500.0, step=1.0,
        help="Second point light: intensity (0 = off). L_o sums over both lights."),
-    _p("shape", "choice", "sphere", label="Shape", options=("sphere", "icosphere", "torus"),
-       help="sphere: the analytic ball, exact per pixel; icosphere, torus: trimesh meshes, rasterised."),
+    _p("shape", "choice", "sphere", label="Shape", options=("sphere", "icosphere", "torus", "shadow_scene"),
+       help="sphere: the analytic ball, exact per pixel; icosphere, torus: trimesh meshes, rasterised; "
+            "shadow_scene: a ball on a ground slab beside a box (trimesh meshes), shadowed by a shadow map."),
+    _p("shadow_map", "bool", True, label="Shadow map",
+       help="shadow_scene: the key light's visibility V(p, l) from a shadow map (Williams 1978): the scene's "
+            "distance from the light rendered once from the light, and a point is in shadow where it lies "
+            "further than that; off: V = 1 (the reflectance equation without visibility)."),
+    _p("shadow_map_size", "choice", "1024", label="Shadow map texels", options=("64", "256", "1024"),
+       help="The shadow map's width and height in texels: fewer texels, blockier shadow edges (each texel "
+            "covers more of the scene)."),
     _p("view", "choice", "full", label="Term", options=VIEWS,
        help="Which term to show: " + "; ".join(f"{k}: {v}" for k, v in VIEW_HELP.items())),
     _p("display", "choice", "auto", label="Display", options=("auto", "color", "grey", "false"),
