@@ -8,6 +8,15 @@ Pushed frames: a follower may ask for the lecturer's frames (``{type: "frames", 
 room asks the server for the frame of each new state of the lecturer's current demo, once per
 size (a draft while the state changes, the full size once it rests), and sends the same bytes to
 every following socket of that size: a room costs one render per state and size.
+
+Hand-ins: a student's page hands in its exercise's BRDF (``{type: "handin", view, source}``): the
+text is bounded and parsed here (pure text; a refused one gets the parser's message and line), at
+most one hand-in per socket every HANDIN_EVERY_S, kept in the store (the last MAX_HANDINS of the
+room) as "hand-in N" with its time, and checked against the lecture's term by the server
+(``check_source``), never compiled in this process. The presenters are sent the list
+(``{type: "handins"}``); a presenter shows one (``{type: "show", n, params}``, ``n: null`` stops):
+it goes into the state (``shown``) and the pushed frames of its demo are drawn with it. A shown
+BRDF whose frame fails or hangs (its worker is replaced) is taken off the room at once.
 """
 from __future__ import annotations
 
@@ -25,6 +34,8 @@ import segno
 
 from lecture.classroom.state import (
     COUNTS_EVERY_S,
+    HANDIN_EVERY_S,
+    MAX_HANDINS,
     MAX_MESSAGE,
     PUSH_DRAFT_SIZE,
     PUSH_DRAG_S,
@@ -36,6 +47,9 @@ from lecture.classroom.state import (
     validate_update,
 )
 from lecture.classroom.store import ClassroomStore, LocalClassroomStore
+from lecture.model import brdffile
+from lecture.model.brdffile import BrdfError
+from lecture.model.params import ParamError, validate
 
 
 # -- this process's sockets -----------------------------------------------------------------------
@@ -86,6 +100,8 @@ class Member:
         self.wake = asyncio.Event()
         self.closed = False
         self.task: asyncio.Task | None = None
+        self.handin_at = -1e9           # when it last handed in (monotonic)
+        self.sent_handins = -1          # presenters: the version of the hand-ins list last sent
 
     async def run_sender(self):
         """Latest wins: send the newest state whenever woken; states that came while a send was
@@ -108,6 +124,10 @@ class Member:
                         await self.send_bytes(f[1])
                 if self.role == "presenter" and self.room.counts_text is not None:
                     await self.send_text(self.room.counts_text)
+                h = self.room.handins_text
+                if self.role == "presenter" and h is not None and h[0] != self.sent_handins:
+                    self.sent_handins = h[0]
+                    await self.send_text(h[1])
         except Exception:  # noqa: BLE001 - the socket went away; the endpoint closes the member
             self.closed = True
 
@@ -135,19 +155,47 @@ class Room:
         self._frame_no = 0
         self._last_state_t = -1e9
         self._rest = None
+        # hand-ins: ``check_source(brdf, view, n)`` asks the server to check one (it calls
+        # ``handin_checked`` later); the presenters' list; the shown hand-in's parsed BRDF
+        self.check_source: Callable | None = None
+        self.handins_text: tuple[int, str] | None = None
+        self._handins_v = -1
+        self.shown: dict | None = None
+        self.shown_brdf = None
+        self._shown_v = -1
+        self._tasks: set[asyncio.Task] = set()
+        self._handins_lock = asyncio.Lock()
 
     async def start(self):
-        self.state = await self.store.current()
+        self.on_state(await self.store.current())  # the shown hand-in, the presenters' list
         self._unsubscribe = self.store.subscribe(self.on_state)
 
     def stop(self):
         if self._unsubscribe:
             self._unsubscribe()
 
+    def _task(self, coro):
+        t = asyncio.get_running_loop().create_task(coro)
+        self._tasks.add(t)  # kept until done (the loop holds tasks weakly)
+        t.add_done_callback(self._tasks.discard)
+
     # the state, as followers get it
     def on_state(self, state: dict):
         self.state = state
-        if self.frame_source is not None:
+        handins_only = state.get("handins") == state["version"]
+        if state.get("handins", 0) != self._handins_v:
+            self._handins_v = state.get("handins", 0)
+            self._task(self._send_handins())
+        shown = state.get("shown") or {"handin": None, "v": 0}
+        if shown["v"] != self._shown_v:
+            self._shown_v, self.shown, self.shown_brdf = shown["v"], shown["handin"], None
+            if self.shown is not None:
+                try:  # pure text, accepted at hand-in: parsed again in every process
+                    self.shown_brdf = brdffile.parse(self.shown["source"], self.shown["label"])
+                except BrdfError:
+                    self.shown = None
+            self._task(self._send_handins())  # the presenters' list says which is shown
+        if self.frame_source is not None and not handins_only:
             now = time.monotonic()
             moving, self._last_state_t = now - self._last_state_t < PUSH_DRAG_S, now
             self.push_frames(draft=moving)
@@ -172,9 +220,14 @@ class Room:
             return
         info = {"type": "frame", "view": slide, "seq": self.state["seq"], "version": self.state["version"],
                 "slot": "main", "push": True}
+        params, brdf = entry["params"], None
+        if self.shown is not None and self.shown_brdf is not None and self.shown["view"] == slide:
+            # the shown hand-in as f_r, with its own parameters' values
+            params, brdf = {**params, **self.shown["params"]}, self.shown_brdf
+            info["handin"] = self.shown["n"]
         for size in (sizes if sizes is not None else self.push_sizes()):
-            self.frame_source(slide, entry["params"], min(size, PUSH_DRAFT_SIZE) if draft else size, draft,
-                              {**info, "for": size, "draft": draft})
+            self.frame_source(slide, params, min(size, PUSH_DRAFT_SIZE) if draft else size, draft,
+                              {**info, "for": size, "draft": draft}, brdf)
 
     def frame_ready(self, info: dict, meta: dict, data: bytes, busy: bool):
         """A pushed frame came back: one message for every follower of its size."""
@@ -192,6 +245,44 @@ class Room:
             del self.frames[k]  # nobody takes that size any more
         for m in self.members.values():
             if m.push == size:
+                m.wake.set()
+
+    def frame_failed(self, info: dict, message: str):
+        """A pushed frame of a shown hand-in failed (it did not compile, or hung and its worker was
+        replaced): it is taken off the room, and marked so that it cannot be shown again."""
+        n = info.get("handin")
+        if n is None or self.shown is None or self.shown["n"] != n:
+            return
+        self.shown = None  # no more frames with it from this process meanwhile
+        self._task(self._unshow(n, message))
+
+    async def _unshow(self, n: int, message: str):
+        await self.store.update_handin(n, {"status": "broken", "message": message[:300]})
+        cur = await self.store.current()
+        if (cur.get("shown") or {}).get("handin") and cur["shown"]["handin"]["n"] == n:
+            await self.store.apply({"shown": None, "handins": True})
+        else:
+            await self.store.apply({"handins": True})
+
+    def handin_checked(self, n: int, fields: dict):
+        """The server's check of hand-in n: {status: passed|failed|broken, verdict?, message?}."""
+        self._task(self._checked(n, fields))
+
+    async def _checked(self, n: int, fields: dict):
+        if await self.store.update_handin(n, fields) is not None:
+            await self.store.apply({"handins": True})
+
+    async def _send_handins(self):
+        """The presenters' list: every hand-in kept, with its text, and which one is shown."""
+        async with self._handins_lock:  # one at a time: the last one sent is the newest
+            items = await self.store.handins()
+            shown = self.shown
+            text = json.dumps({"type": "handins", "items": items, "max": MAX_HANDINS,
+                               "every_s": HANDIN_EVERY_S, "shown": shown["n"] if shown else None,
+                               "shown_params": shown["params"] if shown else None})
+            self.handins_text = ((self.handins_text or (0,))[0] + 1, text)
+        for m in self.members.values():
+            if m.role == "presenter":
                 m.wake.set()
 
     def delta_text(self, since: int) -> str:
@@ -280,6 +371,10 @@ class Room:
             if m.push:
                 self._push_to(m)
             return None
+        if kind == "handin":
+            return await self._handin(m, msg, demos())
+        if kind == "show":
+            return await self._show(m, msg, demos())
         if kind == "update":
             if m.role != "presenter":
                 return {"type": "error", "request_type": "update", "refused": True,
@@ -292,7 +387,69 @@ class Room:
             await self.store.apply(update)
             return None
         return {"type": "error",
-                "message": f"type={str(kind)[:20]!r} is not allowed: one of hello, status, update, frames"}
+                "message": f"type={str(kind)[:20]!r} is not allowed: one of hello, status, update, frames, "
+                           "handin, show"}
+
+    async def _handin(self, m: Member, msg: dict, demos: dict):
+        """A student's BRDF for the lecturer: checked here as text, kept, then checked by the server."""
+        def refused(message, errors=None):
+            return {"type": "error", "request_type": "handin", "message": message,
+                    "errors": errors or [{"line": None, "message": message}]}
+        view, source = msg.get("view"), msg.get("source")
+        demo = demos.get(view) if isinstance(view, str) else None
+        if demo is None or demo.exercise is None:
+            return refused("view must be the id of an exercise's demo: "
+                           f"{', '.join(k for k, d in demos.items() if d.exercise is not None) or 'none'}")
+        if not isinstance(source, str):
+            return refused("source must be the text of a .brdf file")
+        wait = m.handin_at + HANDIN_EVERY_S - time.monotonic()
+        if wait > 0:
+            return refused(f"too many hand-ins: at most one every {HANDIN_EVERY_S:g} s from one page; "
+                           f"hand in again in {wait:.0f} s")
+        m.handin_at = time.monotonic()
+        size = len(source.encode("utf-8", "surrogatepass"))
+        if size > brdffile.MAX_EDITOR_BYTES:
+            return refused(f"your BRDF of {size} bytes is too large: at most {brdffile.MAX_EDITOR_BYTES} bytes")
+        try:
+            brdf = brdffile.parse(source, "your BRDF")
+        except BrdfError as e:
+            return refused(f"not handed in: {e}", [e.public()])
+        entry = await self.store.add_handin({
+            "view": view, "source": source, "digest": brdf.digest, "bytes": size, "t": round(time.time()),
+            "status": "checking" if self.check_source else "unchecked", "verdict": None, "message": None})
+        await self.store.apply({"handins": True})
+        if self.check_source is not None:
+            self.check_source(brdf, view, entry["n"])
+        return {"type": "handin", "ok": True, "n": entry["n"], "label": entry["label"], "view": view}
+
+    async def _show(self, m: Member, msg: dict, demos: dict):
+        """The presenter shows hand-in n to the room (its BRDF's own values in params), or none."""
+        if m.role != "presenter":
+            return {"type": "error", "request_type": "show", "refused": True,
+                    "message": "refused: only the presenter can show a hand-in to the room"}
+        n = msg.get("n")
+        if n is None:
+            await self.store.apply({"shown": None})
+            return None
+        if isinstance(n, bool) or not isinstance(n, int):
+            return {"type": "error", "request_type": "show",
+                    "message": f"n={str(n)[:20]!r} is not allowed: the number of a hand-in, or null to stop"}
+        entry = next((e for e in await self.store.handins() if e["n"] == n), None)
+        if entry is None:
+            return {"type": "error", "request_type": "show",
+                    "message": f"hand-in {n} is not kept: the room keeps its last {MAX_HANDINS} hand-ins"}
+        if entry.get("status") == "broken":
+            return {"type": "error", "request_type": "show",
+                    "message": f"{entry['label']} cannot be shown: {entry.get('message') or 'it failed'}"}
+        brdf = brdffile.parse(entry["source"], entry["label"])
+        try:
+            params = validate(msg.get("params") or {}, {p.name: p for p in brdf.params})
+        except ParamError as e:
+            return {"type": "error", "request_type": "show", "message": f"params: {e}"}
+        await self.store.apply({"shown": {"n": n, "label": entry["label"], "view": entry["view"],
+                                          "source": entry["source"], "digest": entry["digest"],
+                                          "status": entry.get("status"), "params": params}})
+        return None
 
     def _push_to(self, m: Member):
         """A follower that starts taking frames gets the current one at once (a late joiner)."""
@@ -317,6 +474,8 @@ class Room:
                                    "(repeated wrong tokens from one address are answered more slowly)"}
             self.wrong.succeeded(m.addr)
         m.role, m.status = "presenter", "presenter"
+        m.sent_handins = -1
+        m.wake.set()  # the hand-ins list
         await self.store.set_member(m.id, m.status)
         self.counts_changed()
         return {"type": "hello", "role": "presenter"}

@@ -5,7 +5,8 @@ a follower has not seen yet (``delta``).
 
 The state: current slide (id, indices, fragment), pace (lecturer- or student-paced), per demo its
 parameters (the soloed term is the `view` parameter) and page state (`ui`: comparison shown, the
-probed pixel), and per demo its plot pins; each demo and pin set with the version it last changed.
+probed pixel), and per demo its plot pins; each demo and pin set with the version it last changed;
+the hand-in the lecturer shows to the room (`shown`: its BRDF's text and values, or None).
 """
 from __future__ import annotations
 
@@ -45,12 +46,19 @@ PUSH_DRAFT_SIZE = 320            # a pushed draft's largest size (the page's dra
 PUSH_SIZES = (64, 1024)          # the sizes a follower may ask for
 
 
+MAX_HANDINS = 30                 # the hand-ins a room keeps (the oldest is dropped)
+
+
+HANDIN_EVERY_S = 5.0             # one socket's hand-ins: at most one this often
+
+
 class ClassroomError(ValueError):
     """A classroom message that cannot be applied; the text names what was wrong."""
 
 
 def empty_state() -> dict:
-    return {"version": 0, "seq": None, "pace": "lecturer", "slide": None, "demos": {}, "pins": {}}
+    return {"version": 0, "seq": None, "pace": "lecturer", "slide": None, "demos": {}, "pins": {},
+            "shown": {"handin": None, "v": 0}, "handins": 0}
 
 
 # -- validation and merge (shared by every store) ---------------------------------------------------
@@ -139,6 +147,12 @@ def merge_update(state: dict, update: dict) -> dict:
     new.setdefault("pins", {})
     for demo_id, pins in update.get("pins", {}).items():
         new["pins"][demo_id] = {"pins": pins, "v": new["version"]}
+    # set by the room, never by a presenter's update: the hand-in shown to the room (None: none) and
+    # the version at which the list of hand-ins last changed (the presenters' list is fetched again)
+    if "shown" in update:
+        new["shown"] = {"handin": update["shown"], "v": new["version"]}
+    if "handins" in update:
+        new["handins"] = new["version"]
     return new
 
 
@@ -147,4 +161,5 @@ def delta(state: dict, since: int) -> dict:
     return {"type": "state", "version": state["version"], "base": since, "seq": state["seq"],
             "pace": state["pace"], "slide": state["slide"],
             "demos": {k: v for k, v in state["demos"].items() if v["v"] > since},
-            "pins": {k: v for k, v in state.get("pins", {}).items() if v["v"] > since}}
+            "pins": {k: v for k, v in state.get("pins", {}).items() if v["v"] > since},
+            **({"shown": shown} if (shown := state.get("shown")) and shown["v"] > since else {})}

@@ -11,6 +11,10 @@
                        None); each process refreshes its members every few seconds with a TTL'd
                        key room:<name>:alive:<process>, so a crashed process's members expire
     counts()           HVALS room:<name>:members, counted by status (alive processes only)
+    add_handin(e)      INCR room:<name>:handin_no (its number); HSET room:<name>:handins <n> <JSON>;
+                       the oldest beyond MAX_HANDINS dropped (HDEL)
+    handins()          HVALS room:<name>:handins, by number
+    update_handin(n)   HGET, the fields over it, HSET (a dropped one stays dropped)
 
 ``store_from_env()``: in Redis when PBR_REDIS_URL is set, else in process.
 """
@@ -26,7 +30,7 @@ from typing import Callable
 
 import redis.asyncio as redis
 
-from lecture.classroom.state import STATUSES, empty_state, merge_update
+from lecture.classroom.state import MAX_HANDINS, STATUSES, empty_state, merge_update
 
 
 # -- where the state lives ----------------------------------------------------------------------
@@ -55,6 +59,23 @@ class ClassroomStore(abc.ABC):
     async def counts(self) -> dict:
         """How many sockets have each status, over every process serving the room."""
 
+    @abc.abstractmethod
+    async def add_handin(self, entry: dict) -> dict:
+        """Keep a student's hand-in: ``entry`` with its number ``n`` (the room's next) and its label
+        ("hand-in n"); at most MAX_HANDINS are kept, the oldest dropped. Returns the entry kept."""
+
+    @abc.abstractmethod
+    async def handins(self) -> list[dict]:
+        """The hand-ins kept, oldest first."""
+
+    @abc.abstractmethod
+    async def update_handin(self, n: int, fields: dict) -> dict | None:
+        """``fields`` over hand-in ``n`` (e.g. its check's verdict); None if it is no longer kept."""
+
+
+def _numbered(entry: dict, n: int) -> dict:
+    return {**entry, "n": n, "label": f"hand-in {n}"}
+
 
 class LocalClassroomStore(ClassroomStore):
     """The state in this process: one server serves the room."""
@@ -63,6 +84,8 @@ class LocalClassroomStore(ClassroomStore):
         self._state = empty_state()
         self._subscribers: list[Callable[[dict], None]] = []
         self._members: dict[str, str] = {}
+        self._handins: dict[int, dict] = {}
+        self._handin_no = 0
 
     async def current(self) -> dict:
         return self._state
@@ -89,6 +112,24 @@ class LocalClassroomStore(ClassroomStore):
             out[s] += 1
         return out
 
+    async def add_handin(self, entry):
+        self._handin_no += 1
+        kept = self._handins
+        kept[self._handin_no] = e = _numbered(entry, self._handin_no)
+        for n in sorted(kept)[:-MAX_HANDINS]:
+            del kept[n]
+        return e
+
+    async def handins(self):
+        return [self._handins[n] for n in sorted(self._handins)]
+
+    async def update_handin(self, n, fields):
+        kept = self._handins
+        if n not in kept:
+            return None
+        kept[n] = {**kept[n], **fields}
+        return kept[n]
+
 
 # -- in Redis ------------------------------------------------------------------------------------
 
@@ -102,6 +143,7 @@ class RedisClassroomStore(ClassroomStore):
         self.room, self.process = room, process or f"{socket.gethostname()}-{os.getpid()}-{uuid.uuid4().hex[:6]}"
         self.key, self.channel = f"room:{room}:state", f"room:{room}:updates"
         self.members_key = f"room:{room}:members"
+        self.handins_key, self.handin_no_key = f"room:{room}:handins", f"room:{room}:handin_no"
         self._subscribers: list = []
         self._tasks: list[asyncio.Task] = []
 
@@ -181,6 +223,35 @@ class RedisClassroomStore(ClassroomStore):
             if alive.get(f.split("|", 1)[0]) and status in out:
                 out[status] += 1
         return out
+
+    async def add_handin(self, entry):
+        n = await self.r.incr(self.handin_no_key)
+        e = _numbered(entry, n)
+        await self.r.hset(self.handins_key, str(n), json.dumps(e))
+        old = sorted(int(k) for k in await self.r.hkeys(self.handins_key))[:-MAX_HANDINS]
+        if old:
+            await self.r.hdel(self.handins_key, *map(str, old))
+        return e
+
+    async def handins(self):
+        return sorted((json.loads(v) for v in await self.r.hvals(self.handins_key)), key=lambda e: e["n"])
+
+    async def update_handin(self, n, fields):
+        raw = await self.r.hget(self.handins_key, str(n))
+        if raw is None:
+            return None
+        e = {**json.loads(raw), **fields}
+        async with self.r.pipeline(transaction=True) as pipe:
+            try:  # only if still kept: a hand-in dropped meanwhile stays dropped
+                await pipe.watch(self.handins_key)
+                if not await pipe.hexists(self.handins_key, str(n)):
+                    return None
+                pipe.multi()
+                pipe.hset(self.handins_key, str(n), json.dumps(e))
+                await pipe.execute()
+            except self._redis_mod.WatchError:
+                return await self.update_handin(n, fields)
+        return e
 
     async def close(self):
         for t in self._tasks:

@@ -28,6 +28,7 @@ from lecture.serve.metrics import Metrics, event, setup_logging
 from lecture.serve.page import render_page
 from lecture.serve.scheduler import Client, Job, Refused, Scheduler, params_key
 from lecture.serve.session import (
+    CHECK_SIZE,
     DRAFT_QUALITY,
     FRAME_QUALITY,
     HEAVY_DEADLINE_S,
@@ -42,6 +43,7 @@ from lecture.serve.session import (
     _demo,
     _demos,
     _validated,
+    _validated_brdf,
 )
 
 
@@ -216,6 +218,7 @@ def create_app(render_workers: int | None = None, warm: bool = True, classroom=N
 
     if classroom is not None:  # `serve --classroom`: lecture.classroom.room's routes (state sync, QR)
         classroom.frame_source = RoomFrames(scheduler, classroom).request
+        classroom.check_source = RoomChecks(scheduler, classroom).check
         mount(app, classroom, _demos, lambda: [s.id for s in load_deck(SLIDES_DIR)],
               origin_ok=lambda ws: _origin_allowed(ws.headers.get("origin"), ws.headers.get("host"), origins))
     return app
@@ -298,19 +301,79 @@ class RoomFrames(Client):
         self.scheduler, self.room = scheduler, room
         scheduler.add(self)
 
-    def request(self, view: str, params: dict, size: int, draft: bool, info: dict):
+    def request(self, view: str, params: dict, size: int, draft: bool, info: dict, brdf=None):
+        """``brdf``: the hand-in the lecturer shows (a BrdfFile), drawn as f_r, never retried (one
+        that hangs would take the spare worker too)."""
         try:
-            P, pk = _validated(_demo(view), view, params)
+            if brdf is not None:
+                P = _validated_brdf(_demo(view), brdf, params)
+                pk = params_key(P) + "|brdf " + brdf.digest
+            else:
+                P, pk = _validated(_demo(view), view, params)
             quality = DRAFT_QUALITY if draft else FRAME_QUALITY
             self.scheduler.submit(self, Job(("push", info["for"]), ("frame", pk, size, "jpeg", quality), "render",
-                                            jobs.job_frame, (P, size, "jpeg", quality), kind="frame", draft=draft,
-                                            info=info))
+                                            jobs.job_frame, (P, size, "jpeg", quality, brdf), kind="frame",
+                                            draft=draft, info=info, retry=brdf is None))
         except (BadRequest, ParamError, SlideError, Refused) as e:
             event("push_refused", level=30, view=view, reason=str(e)[:200])
+            if brdf is not None and not isinstance(e, Refused):
+                self.room.frame_failed(info, str(e))
 
     def deliver(self, job: Job, result, error, busy: bool):
         if error is None:
             meta, data = result
             self.room.frame_ready(job.info, meta, data, busy)
+        elif job.info.get("handin") is not None:
+            why = ("it did not finish a frame within the deadline and its worker was replaced"
+                   if isinstance(error, workers.WorkerFailed) else f"{type(error).__name__}: {str(error)[:200]}")
+            event("push_failed", level=30, handin=job.info["handin"], reason=why[:200])
+            self.room.frame_failed(job.info, why)
+
+
+class RoomChecks(Client):
+    """The check of each hand-in against its exercise's term (lecture.lab.brdfcheck), as a page's
+    check runs (a render worker, the frame deadline, never retried): a hand-in that does not compile
+    or hangs is marked so and cannot be shown. At most MAX_AT_ONCE are queued or in flight; the
+    others wait here, oldest first."""
+    MAX_AT_ONCE = 2
+
+    def __init__(self, scheduler: Scheduler, room):
+        super().__init__()
+        self.scheduler, self.room = scheduler, room
+        self.waiting: list = []
+        self.running = 0
+        scheduler.add(self)
+
+    def check(self, brdf, view: str, n: int):
+        self.waiting.append((brdf, view, n))
+        self._next()
+
+    def _next(self):
+        while self.waiting and self.running < self.MAX_AT_ONCE:
+            brdf, view, n = self.waiting.pop(0)
+            self.running += 1  # before: a cached result is delivered within submit
+            try:
+                ex = _demo(view).exercise
+                self.scheduler.submit(self, Job(
+                    ("handin", n), ("brdf_check", brdf.digest, ex["term"], ex["tolerance"], CHECK_SIZE), "render",
+                    jobs.job_brdf_check, (brdf, ex["term"], ex["tolerance"], CHECK_SIZE, FRAME_QUALITY),
+                    kind="frame", info={"n": n}, retry=False))
+            except (BadRequest, SlideError, Refused) as e:
+                self.running -= 1
+                self.room.handin_checked(n, {"status": "unchecked", "message": str(e)[:300]})
+
+    def deliver(self, job: Job, result, error, busy: bool):
+        self.running -= 1
+        n = job.info["n"]
+        if error is None:
+            c = result[0]["check"]
+            self.room.handin_checked(n, {"status": "passed" if c["passed"] else "failed", "verdict": c["verdict"]})
+        elif isinstance(error, workers.WorkerFailed):
+            self.room.handin_checked(n, {"status": "broken", "message": "it did not finish within the deadline "
+                                         f"({LIVE_DEADLINE_S:g} s): a loop that never ends? Its worker was replaced"})
+        else:
+            msg = str(error).splitlines()[0] if str(error) else type(error).__name__
+            self.room.handin_checked(n, {"status": "broken", "message": f"it does not compile: {msg[:300]}"})
+        self._next()
 
 
