@@ -98,7 +98,8 @@ def hand_in(ws, source, view=VIEW):
     time.sleep(0.35)  # the per-socket limit (0.3 s in these tests)
     ws.send_text(json.dumps({"type": "handin", "view": view, "source": source}))
     while True:
-        msg = json.loads(receive(ws, 30, "the hand-in's answer")["text"])
+        m = receive(ws, 30, "the hand-in's answer")
+        msg = json.loads(m["text"]) if m.get("text") is not None else {"type": "frame"}
         if msg["type"] in ("handin", "error"):
             return msg
 
@@ -123,7 +124,7 @@ def test_a_handin_is_listed_for_the_presenter_and_shown_to_the_room(client):
         # the room on the exercise's slide: its frames with the lecture's f_r first
         p.send_text(json.dumps({"type": "update", "seq": 1, "slide": SLIDE,
                                 "demos": {VIEW: {"params": {"view": "full", "roughness": 0.4}}}}))
-        _, lecture = frame(f, lambda h: h["seq"] == 1 and "handin" not in h)
+        _, lecture = frame(f, lambda h: h["seq"] == 1 and "handin" not in h and not h["draft"])
         # shown: the follower gets its text, and its frames are drawn with it, with its own values
         p.send_text(json.dumps({"type": "show", "n": r["n"], "params": {"brdf_gain": 0.8}}))
         st = recv(f, "state", where=lambda m: "shown" in m)
@@ -149,8 +150,8 @@ def test_a_handin_is_listed_for_the_presenter_and_shown_to_the_room(client):
         assert recv(f, "state", where=lambda m: "shown" in m)["shown"]["handin"] is None
         p.send_text(json.dumps({"type": "update", "seq": 2, "demos": {VIEW: {"params": {"view": "full",
                                                                                       "roughness": 0.4}}}}))
-        _, again = frame(f, lambda h: h["seq"] == 2)
-        assert "handin" not in _ and np.abs(again - lecture).mean() < 2
+        h, again = frame(f, lambda h: h["seq"] == 2 and not h["draft"])
+        assert "handin" not in h and np.abs(again - lecture).mean() < 1
 
 
 def test_refused_handins_name_what_is_wrong(client):

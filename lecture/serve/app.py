@@ -20,6 +20,7 @@ from fastapi.responses import HTMLResponse, Response
 
 from lecture import __version__
 from lecture.classroom.routes import mount
+from lecture.classroom.state import MAX_HANDINS
 from lecture.deck.slides import SLIDES_DIR, SlideError, load_deck
 from lecture.model.params import ParamError
 from lecture.serve import jobs, workers
@@ -340,18 +341,21 @@ class RoomChecks(Client):
     def __init__(self, scheduler: Scheduler, room):
         super().__init__()
         self.scheduler, self.room = scheduler, room
-        self.waiting: list = []
-        self.running = 0
+        self.queued: list = []
+        self.checking = 0
         scheduler.add(self)
 
     def check(self, brdf, view: str, n: int):
-        self.waiting.append((brdf, view, n))
+        if len(self.queued) >= MAX_HANDINS:  # as many as the room keeps: the oldest waiting one goes
+            self.room.handin_checked(self.queued.pop(0)[2], {"status": "unchecked",
+                                                             "message": "not checked: too many hand-ins at once"})
+        self.queued.append((brdf, view, n))
         self._next()
 
     def _next(self):
-        while self.waiting and self.running < self.MAX_AT_ONCE:
-            brdf, view, n = self.waiting.pop(0)
-            self.running += 1  # before: a cached result is delivered within submit
+        while self.queued and self.checking < self.MAX_AT_ONCE:
+            brdf, view, n = self.queued.pop(0)
+            self.checking += 1  # before: a cached result is delivered within submit
             try:
                 ex = _demo(view).exercise
                 self.scheduler.submit(self, Job(
@@ -359,11 +363,11 @@ class RoomChecks(Client):
                     jobs.job_brdf_check, (brdf, ex["term"], ex["tolerance"], CHECK_SIZE, FRAME_QUALITY),
                     kind="frame", info={"n": n}, retry=False))
             except (BadRequest, SlideError, Refused) as e:
-                self.running -= 1
+                self.checking -= 1
                 self.room.handin_checked(n, {"status": "unchecked", "message": str(e)[:300]})
 
     def deliver(self, job: Job, result, error, busy: bool):
-        self.running -= 1
+        self.checking -= 1
         n = job.info["n"]
         if error is None:
             c = result[0]["check"]
