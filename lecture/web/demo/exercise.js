@@ -12,6 +12,10 @@
 // {ok, digest, params, bound, compile_ms} or {ok: false, errors: [{line, message}], message}) and
 // {type: "brdf_check", view, seq, brdf} (three JPEGs, the check in the header). The server forgets a
 // socket's BRDF when the socket closes: after a reconnect the source is sent again.
+// In a classroom (modes/classroom.js): enableHandin(fn) shows a "Hand in to the lecturer" button
+// (fn(source) sends it; handedIn(reply) shows the answer), and showHandin(entry) puts the hand-in
+// the lecturer shows to the room in the editor, read-only, until showHandin(null) gives the
+// page its own text back.
 import { h, fmt } from "../lib/dom.js";
 
 const LABEL = { D: "D", G: "G", F: "F", specular: "the specular" };
@@ -62,6 +66,12 @@ export class ExercisePane {
       this.status, this.sliders, this.result);
     this.toggle = h("button", { class: "ex-toggle", onclick: () => this.setVisible(!this.visible, true),
       title: `${ex.title}: write a BRDF, compile it, check it against the lecture's term` }, "Your BRDF");
+    // the classroom's hand-in (hidden outside a classroom) and the hand-in the lecturer shows
+    this.handinButton = h("button", { class: "ex-handin", hidden: "", onclick: () => this.handIn && this.handIn(this.code.value),
+      title: "send this BRDF to the lecturer, who may show it to the room" }, "Hand in to the lecturer");
+    this.el.querySelector(".ex-buttons").insertBefore(this.handinButton, this.bytes);
+    this.shownNote = h("div", { class: "ex-shown-note", hidden: "" });
+    this.el.querySelector(".ex-head").after(this.shownNote);
     this.lines(); this.count();
   }
 
@@ -139,6 +149,7 @@ export class ExercisePane {
   // ---- the server ----
   compile() {
     const d = this.demo;
+    if (this.shown && !this.shown.compile) return;  // a follower: the room's frames are drawn with it
     this.compileSeq = ++d.auxSeq;
     this.say("compiling\u2026");
     if (!d.transport.send({ type: "brdf", view: d.id, seq: this.compileSeq, source: this.code.value })) {
@@ -161,12 +172,7 @@ export class ExercisePane {
     this.compileSeq = null;
     if (!r.ok) {
       this.digest = null; this.checkButton.disabled = true;
-      const errors = r.errors || [];
-      this.mark(errors.map((e) => e.line).filter((n) => n));
-      this.status.className = "ex-status bad";
-      this.status.replaceChildren(...errors.slice(0, 6).map((e) => h("div", { class: "ex-error" },
-        e.line ? h("a", { href: "#", onclick: (ev) => { ev.preventDefault(); this.goto(e.line); } }, `line ${e.line}`) : "after the shader",
-        `: ${e.message}`)));
+      this.showErrors(r.errors || []);
       this.demo.touch();
       return;
     }
@@ -175,6 +181,13 @@ export class ExercisePane {
     this.say(`compiled in ${Math.round(r.compile_ms)} ms` + (r.bound.length ? `; it reads the lecture's ${r.bound.join(", ")}` : ""), "good");
     this.buildSliders(r.params, r.defaults);
     this.demo.touch();
+  }
+  showErrors(errors) {
+    this.mark(errors.map((e) => e.line).filter((n) => n));
+    this.status.className = "ex-status bad";
+    this.status.replaceChildren(...errors.slice(0, 6).map((e) => h("div", { class: "ex-error" },
+      e.line ? h("a", { href: "#", onclick: (ev) => { ev.preventDefault(); this.goto(e.line); } }, `line ${e.line}`) : "after the shader",
+      `: ${e.message}`)));
   }
   buildSliders(decls, defaults) {
     const old = this.params;
@@ -187,7 +200,7 @@ export class ExercisePane {
   }
   control(p) {
     const id = `${this.demo.id}-${p.name}`, v = this.params[p.name];
-    const set = (value) => { this.params[p.name] = value; this.demo.touch(); };
+    const set = (value) => { this.params[p.name] = value; this.demo.touch(); if (this.onParams) this.onParams(this.params); };
     if (p.kind === "bool") {
       const box = h("input", { type: "checkbox", id, name: p.name });
       box.checked = !!v;
@@ -244,6 +257,40 @@ export class ExercisePane {
     this.el.dataset.checked = String(c.passed);
   }
 }
+
+// ---- the classroom (modes/classroom.js) ----
+Object.assign(ExercisePane.prototype, {
+  enableHandin(handIn) { this.handIn = handIn; this.handinButton.hidden = !handIn; },
+  handedIn(r) {  // the server's answer to a hand-in: its label, or why it was refused (with the line)
+    if (r.type === "handin") this.say(`handed in as ${r.label}: the lecturer sees it and may show it to the room`, "good");
+    else this.showErrors(r.errors || [{ line: null, message: r.message }]);
+  },
+  // entry: {n, label, source, params, compile} (compile: this page draws it with its own socket,
+  // the presenter's), or null: the page's own text back
+  showHandin(entry) {
+    const was = this.shown;
+    if ((was && was.n) === (entry && entry.n) && !!was === !!entry) {
+      if (entry) this.shown = entry;
+      return;
+    }
+    if (entry && !was) this.ownCode = this.code.value;
+    this.shown = entry;
+    this.code.value = entry ? entry.source : this.ownCode ?? this.code.value;
+    this.code.readOnly = !!entry;
+    this.el.classList.toggle("ex-shown", !!entry);
+    this.shownNote.hidden = !entry;
+    this.shownNote.textContent = entry ? `Shown by the lecturer to the room: ${entry.label} (read-only while it is shown)` : "";
+    for (const b of this.el.querySelectorAll(".ex-compile, .ex-restart, .ex-handin")) b.disabled = !!entry;
+    this.sliders.hidden = !!entry && !entry.compile;
+    this.lines(); this.count(); this.mark([]);
+    this.digest = null; this.checkButton.disabled = true;
+    if (entry) this.params = { ...this.params, ...entry.params };
+    if (entry && !entry.compile) this.say(`the room's ball is drawn with ${entry.label}`, "good");
+    if (entry && !this.visible) this.setVisible(true);
+    else if (this.visible) this.compile();
+    this.demo.touch();
+  },
+});
 
 // the hook: a demo whose slide declares an exercise gets the "Your BRDF" toggle among its tools.
 // Its BRDF is compiled by the server: a transport that cannot (the static copy's) has no exercise.

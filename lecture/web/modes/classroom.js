@@ -9,6 +9,11 @@
 //   demos render through the ordinary frame path; a user change of a demo (its "change" event) or, when the
 //   lecturer paces, a slide change of its own detaches it; the "Rejoin" button or the R key snaps
 //   back. In portrait on a phone the current slide is laid out for the screen (#pbr-phone).
+// Hand-ins: on an exercise's slide a follower may hand in its BRDF ({type: "handin", view, source};
+//   the answer {type: "handin", n, label} or an error with its lines); the presenter is sent the
+//   list ({type: "handins", items, shown}) and shows one to the room ({type: "show", n, params};
+//   n: null stops): the state's `shown` puts its text in every follower's editor, read-only, and
+//   the room's pushed frames are drawn with it; the presenter's own page draws it as its own BRDF.
 // The audience address and its QR code go on the title slide (and the speaker notes). Its layout:
 // css/classroom.css.
 import { controlFocused } from "../deck/keys.js";
@@ -37,6 +42,7 @@ export class Classroom {
     this.counts = null;
     this.stats = { states: 0, applied: 0, refused: [], sent: 0, pushed: 0 };
     this.localAt = {};        // demo id -> [[lecturer version, the demo's own version once applied], ...]
+    this.handins = null;      // presenter: the room's hand-ins {items, shown, shown_params}
   }
 
   bind() {
@@ -81,6 +87,12 @@ export class Classroom {
   onMessage(msg) {
     if (msg.type === "state") return this.onState(msg);
     if (msg.type === "counts") return this.onCounts(msg);
+    if (msg.type === "handins") return this.onHandins(msg);
+    if (msg.type === "handin" || (msg.type === "error" && msg.request_type === "handin")) {
+      const d = this.deck.demos.get(msg.view || this.handinView);
+      if (d && d.exercise) d.exercise.handedIn(msg);
+      if (msg.type === "handin") return;
+    }
     if (msg.type === "hello") {
       if (msg.role === "presenter") { this.role = "presenter"; this.claiming = false; this.becomePresenter(); }
       return;
@@ -93,7 +105,8 @@ export class Classroom {
         this.token = null; this.claiming = false;
         this.notice(msg.message);
         this.applyLecturer();
-      } else console.warn("classroom:", msg.message);
+      } else if (msg.request_type === "show") this.notice(msg.message);
+      else console.warn("classroom:", msg.message);
     }
   }
 
@@ -103,6 +116,7 @@ export class Classroom {
     const L = this.lecturer;
     Object.assign(L.demos, msg.demos);
     Object.assign(L.pins, msg.pins || {});
+    if (msg.shown) L.shown = msg.shown.handin;
     L.version = msg.version; L.pace = msg.pace; L.slide = msg.slide; L.seq = msg.seq;
     if (this.role === "presenter" || this.claiming) return;
     this.updateBar();
@@ -120,6 +134,7 @@ export class Classroom {
       const d = this.deck.demos.get(id);
       if (d && this.appliedPins[id] !== entry.v) this.applyPins(d, entry);
     }
+    this.applyShown();
     this.syncPush();
     this.updateBar();
   }
@@ -192,6 +207,11 @@ export class Classroom {
   watchDemo(d) {
     if (d.__classroom) return;
     d.__classroom = true;
+    if (d.exercise) {
+      d.exercise.enableHandin(this.role === "presenter" ? null : (source) => this.handIn(d, source));
+      d.exercise.onParams = (params) => this.showParams(d, params);
+      if (this.role === "presenter") this.listHandins();
+    }
     // frame sizes in a few steps, so the room's screens ask for the same (params, size, quality)
     // and the server renders each state once for all of them
     const own = d.frameSize.bind(d);
@@ -227,9 +247,19 @@ export class Classroom {
     this.updateBar();
   }
   onFragment() { if (this.role === "presenter") { this.queue.slide = true; this.flushSoon(); } }
+  // the hand-in the lecturer shows: in the editor of its demo while this page follows
+  applyShown() {
+    const s = this.role === "follower" && !this.detached ? this.lecturer.shown || null : null;
+    for (const d of this.deck.demos.values()) if (d.exercise) d.exercise.showHandin(s && s.view === d.id ? s : null);
+  }
+  handIn(d, source) {
+    this.handinView = d.id;
+    if (!this.send({ type: "handin", view: d.id, source })) d.exercise.handedIn({ type: "error", message: "not connected to the classroom" });
+  }
   detach() {
     if (this.detached) return;
     this.detached = true;
+    this.applyShown();
     this.sendStatus();
     this.syncPush();
     this.updateBar();
@@ -261,6 +291,48 @@ export class Classroom {
     this.flushSoon();
     this.updateBar();
     this.speakerNotes();
+    for (const d of this.deck.demos.values()) if (d.exercise) d.exercise.enableHandin(null);
+    this.listHandins();
+  }
+
+  // ---- hand-ins (presenter) ----------------------------------------------------------------------
+  onHandins(msg) {
+    if (this.role !== "presenter") return;
+    this.handins = msg;
+    this.listHandins();
+  }
+  // the list in each exercise's pane, newest first: the label, the time, the server's check, and
+  // a button that shows it to the room (or stops showing it)
+  listHandins() {
+    const H = this.handins;
+    if (this.role !== "presenter" || !H) return;
+    const shown = H.items.find((e) => e.n === H.shown) || null;
+    for (const d of this.deck.demos.values()) {
+      const pane = d.exercise;
+      if (!pane) continue;
+      let box = pane.el.querySelector(".ex-handins");
+      if (!box) { box = h("div", { class: "ex-handins", "aria-label": "hand-ins" }); pane.el.querySelector(".ex-head").after(box); }
+      const mine = H.items.filter((e) => e.view === d.id).reverse();
+      const status = { checking: "checking…", passed: "✓ passes the check", failed: "✗ fails the check", broken: "✗ broken", unchecked: "not checked" };
+      box.replaceChildren(h("b", {}, mine.length ? `Hand-ins (${mine.length}, the last ${H.max} kept)` : "No hand-ins yet"),
+        ...(shown && shown.view === d.id ? [h("button", { class: "ex-unshow", onclick: () => this.send({ type: "show", n: null }) }, `Stop showing ${shown.label}`)] : []),
+        h("ol", {}, ...mine.map((e) => h("li", { class: `ex-handin-item ${e.status}${e.n === H.shown ? " shown" : ""}`, "data-n": e.n,
+          title: e.message || e.verdict || "" },
+          h("span", { class: "ex-handin-label" }, `${e.label} · ${new Date(e.t * 1000).toLocaleTimeString([], { hour: "2-digit", minute: "2-digit" })} · ${status[e.status] || e.status}`),
+          e.n === H.shown ? h("span", { class: "ex-handin-on" }, "shown to the room")
+            : h("button", { class: "ex-show", disabled: e.status === "broken" ? "" : null, onclick: () => this.send({ type: "show", n: e.n }) }, "Show to the room")))));
+      const entry = shown && shown.view === d.id ? { ...shown, params: H.shown_params || {}, compile: true } : null;
+      pane.showHandin(entry);
+      pane.toggle.textContent = mine.length ? `Your BRDF · ${mine.length} hand-in${mine.length > 1 ? "s" : ""}` : "Your BRDF";
+    }
+  }
+  // the presenter moves a shown hand-in's own sliders: the room's frames follow (once a frame)
+  showParams(d, params) {
+    const H = this.handins;
+    if (this.role !== "presenter" || !H || H.shown === null || !d.exercise.shown) return;
+    this.showQueued = { type: "show", n: H.shown, params: { ...params } };
+    if (this.showTimer) return;
+    this.showTimer = requestAnimationFrame(() => { this.showTimer = null; this.send(this.showQueued); });
   }
   queueDemo(id) { this.queue.demos.add(id); this.flushSoon(); }
   flushSoon() {
