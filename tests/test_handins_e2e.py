@@ -73,7 +73,8 @@ def test_a_student_hands_in_and_the_lecturer_shows_it_to_the_room():
         student.screenshot(path=str(ART / "handin-student-1280.png"))
         student.click(f"{SLIDE} .ex-handin", timeout=5000)
         page_wait(student, "(s) => /handed in as hand-in \\d+/.test("
-                  "document.querySelector(s + ' .ex-status').innerText)", SLIDE, 30, lambda: f"the hand-in's answer (status: {status(student)!r})")
+                  "document.querySelector(s + ' .ex-status').innerText)", SLIDE, 30,
+                  lambda: f"the hand-in's answer (status: {status(student)!r})")
         label = status(student).split("handed in as ", 1)[1].split(":")[0]
         n = int(label.split()[-1])
 
@@ -89,7 +90,8 @@ def test_a_student_hands_in_and_the_lecturer_shows_it_to_the_room():
         # the presenter's list: the one hand-in, checked by the server, labelled without a name
         item = f"{SLIDE} .ex-handins li[data-n='{n}']"
         page_wait(presenter, "(s) => { const li = document.querySelector(s); "
-                  "return li && !li.classList.contains('checking'); }", item, 90, "the hand-in checked in the presenter's list")
+                  "return li && !li.classList.contains('checking'); }", item, 90,
+                  "the hand-in checked in the presenter's list")
         text = presenter.inner_text(item)
         assert text.startswith(f"hand-in {n} \u00b7") and "fails the check" in text, text
         assert presenter.locator(f"{SLIDE} .ex-handins li").count() == 1  # the refused one is not listed
