@@ -143,6 +143,8 @@ def test_a_handin_is_listed_for_the_presenter_and_shown_to_the_room(client):
         assert recv(s, "error")["refused"] is True
         p.send_text(json.dumps({"type": "show", "n": r["n"], "params": {"brdf_gain": 9}}))
         assert "brdf_gain" in recv(p, "error")["message"]
+        p.send_text(json.dumps({"type": "show", "n": r["n"], "params": {"roughness": 0.2}}))
+        assert "unknown parameter 'roughness'" in recv(p, "error")["message"]
         p.send_text(json.dumps({"type": "show", "n": 10 ** 6}))
         assert f"keeps its last {MAX_HANDINS}" in recv(p, "error")["message"]
         # stopped: the lecture's f_r again
@@ -195,6 +197,9 @@ def test_a_shown_handin_that_hangs_is_taken_off_and_the_room_goes_on(client):
         st = recv(f, "state", 90, where=lambda m: "shown" in m and m["shown"]["handin"] is None)
         e = next(e for e in recv(p, "handins", where=lambda m: m["shown"] is None)["items"] if e["n"] == r["n"])
         assert e["status"] == "broken" and "deadline" in e["message"], e
+        # the room's frame without it follows at once
+        h, _ = frame(f, lambda h: h["version"] >= st["version"], timeout=120)
+        assert "handin" not in h
         # the room goes on: the lecturer's next state, its frame
         p.send_text(json.dumps({"type": "update", "seq": 6, "demos": {VIEW: {"params": {"view": "full",
                                                                                       "roughness": 0.6}}}}))

@@ -182,7 +182,8 @@ class Room:
     # the state, as followers get it
     def on_state(self, state: dict):
         self.state = state
-        handins_only = state.get("handins") == state["version"]
+        # an update of the hand-ins list alone changes no frame
+        handins_only = state.get("handins") == state["version"] != (state.get("shown") or {}).get("v")
         if state.get("handins", 0) != self._handins_v:
             self._handins_v = state.get("handins", 0)
             self._task(self._send_handins())
@@ -441,11 +442,11 @@ class Room:
         if entry.get("status") == "broken":
             return {"type": "error", "request_type": "show",
                     "message": f"{entry['label']} cannot be shown: {entry.get('message') or 'it failed'}"}
-        brdf = brdffile.parse(entry["source"], entry["label"])
         try:
+            brdf = brdffile.parse(entry["source"], entry["label"])
             params = validate(msg.get("params") or {}, {p.name: p for p in brdf.params})
-        except ParamError as e:
-            return {"type": "error", "request_type": "show", "message": f"params: {e}"}
+        except (BrdfError, ParamError) as e:
+            return {"type": "error", "request_type": "show", "message": f"{entry['label']}: {e}"}
         await self.store.apply({"shown": {"n": n, "label": entry["label"], "view": entry["view"],
                                           "source": entry["source"], "digest": entry["digest"],
                                           "status": entry.get("status"), "params": params}})
