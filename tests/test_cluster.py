@@ -130,6 +130,72 @@ def test_presenter_on_one_server_and_follower_on_another_still_follow(cluster):
         assert "Traceback" not in (d / log).read_text()
 
 
+def _two_routes(url):
+    """Two nginx route cookies that land on different server processes."""
+    routes = {}
+    for i in range(40):
+        routes.setdefault(_get(url + "/healthz", f"r{i}")[0]["pid"], f"r{i}")
+        if len(routes) == 2:
+            return list(routes.values())
+    raise AssertionError(f"every route went to one server: {routes}")
+
+
+HANDIN = ("analytic\n::begin parameters\nfloat gain 0 4 1\n::end parameters\n::begin shader\n"
+          "vec3 BRDF(vec3 L, vec3 V, vec3 N, vec3 X, vec3 Y) { return vec3(gain); }\n::end shader\n")
+
+
+def test_a_handin_on_one_server_is_shown_by_a_presenter_on_the_other(cluster):
+    """A student's hand-in reaches the presenter on the other server (the store in Redis); shown
+    there, the followers on the student's server get its text and their pushed frames drawn with it."""
+    url, token, proc, d = cluster
+    route_a, route_b = _two_routes(url)
+    wsurl = url.replace("http://", "ws://") + "/classroom/ws"
+
+    def connect(route):
+        return websockets.connect(wsurl, additional_headers={"Cookie": f"pbr_route={route}"}, max_size=None)
+
+    async def frame(ws, where, timeout=120):
+        loop = asyncio.get_running_loop()
+        deadline = loop.time() + timeout
+        while True:
+            m = await asyncio.wait_for(ws.recv(), max(0.1, deadline - loop.time()))
+            if isinstance(m, bytes):
+                n = struct.unpack("<I", m[:4])[0]
+                h = json.loads(m[4:4 + n])
+                if where(h):
+                    return h
+
+    async def run():
+        async with connect(route_a) as p, connect(route_b) as s, connect(route_b) as f:
+            await p.send(json.dumps({"type": "hello", "token": token}))
+            assert (await _recv(p, "hello"))["role"] == "presenter"
+            await f.send(json.dumps({"type": "frames", "size": 64}))
+            await p.send(json.dumps({"type": "update", "seq": 9, "slide": {"id": "your-shader", "h": 30, "v": 0,
+                                                                           "f": -1},
+                                     "demos": {"your-shader": {"params": {"view": "full"}}}}))
+            await frame(f, lambda h: h["seq"] == 9)
+            await s.send(json.dumps({"type": "handin", "view": "your-shader", "source": HANDIN}))
+            r = await _recv(s, "handin")
+            while True:  # the presenter's list, on the other server, once the check is done
+                items = (await _recv(p, "handins", timeout=120))["items"]
+                e = next((e for e in items if e["n"] == r["n"]), None)
+                if e and e["status"] != "checking":
+                    break
+            assert e["label"] == r["label"] and e["source"] == HANDIN and e["status"] == "failed", e
+            await p.send(json.dumps({"type": "show", "n": r["n"], "params": {"brdf_gain": 2.0}}))
+            st = await _recv(f, "state")
+            while not st.get("shown"):
+                st = await _recv(f, "state")
+            assert st["shown"]["handin"]["source"] == HANDIN and st["shown"]["handin"]["params"]["brdf_gain"] == 2.0
+            h = await frame(f, lambda h: h.get("handin") == r["n"])
+            assert h["version"] >= st["version"]
+            await p.send(json.dumps({"type": "show", "n": None}))
+            await frame(f, lambda h: "handin" not in h and h["version"] > st["version"])
+    asyncio.run(run())
+    for log in ("serve-0.log", "serve-1.log"):
+        assert "Traceback" not in (d / log).read_text()
+
+
 def test_cluster_stops_cleanly(cluster):
     url, token, proc, d = cluster
     pids = [int(p.read_text()) for p in [d / "nginx.pid"] if p.exists()]
