@@ -38,10 +38,11 @@ def open_exercise(page):
 
 def pushed_with(page, n, timeout=60):
     """Until the follower's canvas shows a pushed frame drawn with hand-in n (None: the lecture's), of
-    the lecturer's newest state of the demo (or later)."""
+    the lecturer's newest state of the demo and of the shown hand-in (or later)."""
     page_wait(page, "([id, n]) => { const d = window.__pbrTest.demos.get(id); const h = d && d.frameHeader;"
               " return h && h.push && (h.handin ?? null) === n && !h.draft"
-              " && h.version >= (window.__pbrTest.classroom.applied[id] || 0); }", [VIEW, n], timeout,
+              " && h.version >= Math.max(window.__pbrTest.classroom.applied[id] || 0,"
+              " window.__pbrTest.classroom.lecturer.shownV || 0); }", [VIEW, n], timeout,
               lambda: f"a pushed frame with hand-in {n}")
     settled(page, f"{SLIDE} canvas")
 
@@ -111,6 +112,17 @@ def test_a_student_hands_in_and_the_lecturer_shows_it_to_the_room():
                   SLIDE, 60, "the presenter's page compiled the shown hand-in")
         assert presenter.input_value(f"{SLIDE} .ex-code") == WHITE
         assert "shown to the room" in presenter.inner_text(item)
+
+        # the presenter moves the hand-in's own slider (gain): the room's ball follows
+        presenter.evaluate("""() => { const s = document.querySelector('#your-shader .ex-sliders input[type=range]');
+            s.value = 0.2; s.dispatchEvent(new Event('input', {bubbles: true})); }""")
+        follower.wait_for_function("(window.__pbrTest.classroom.lecturer.shown || {params: {}})"
+                                   ".params.brdf_gain === 0.2", timeout=20000)
+        pushed_with(follower, n)
+        dim = pixels(follower, VIEW)
+        assert dim.mean() < shown.mean() - 5, "the follower's ball did not follow the hand-in's own slider"
+        presenter.evaluate("""() => { const s = document.querySelector('#your-shader .ex-sliders input[type=range]');
+            s.value = 1; s.dispatchEvent(new Event('input', {bubbles: true})); }""")
 
         # the students who handed in keep their own work (they are on their own)
         assert student.input_value(f"{SLIDE} .ex-code") == WHITE and not student.evaluate(

@@ -116,7 +116,7 @@ export class Classroom {
     const L = this.lecturer;
     Object.assign(L.demos, msg.demos);
     Object.assign(L.pins, msg.pins || {});
-    if (msg.shown) L.shown = msg.shown.handin;
+    if (msg.shown) { L.shown = msg.shown.handin; L.shownV = msg.shown.v; }
     L.version = msg.version; L.pace = msg.pace; L.slide = msg.slide; L.seq = msg.seq;
     if (this.role === "presenter" || this.claiming) return;
     this.updateBar();
