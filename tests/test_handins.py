@@ -18,7 +18,7 @@ from fastapi.testclient import TestClient
 from harness import free_port
 from PIL import Image
 from test_brdf_check import LEARNOPENGL_D
-from test_brdf_server import brdf_text
+from test_brdf_server import ENDLESS, brdf_text
 from waiting import receive, wait_for
 
 from lecture.classroom import room as room_module
@@ -175,13 +175,20 @@ def test_refused_handins_name_what_is_wrong(client):
         assert hand_in(f, WHITE)["type"] == "handin"
 
 
-def test_a_handin_that_does_not_compile_is_marked_and_cannot_be_shown(client):
+def test_a_handin_that_does_not_compile_or_hangs_is_marked_and_cannot_be_shown(client):
     with sockets(client) as (p, f, s):
         r = hand_in(s, WHITE.replace("vec3(gain)", "vec3(gain + nothing)"))
         e = next(e for e in checked(p, r["n"])["items"] if e["n"] == r["n"])
         assert e["status"] == "broken" and "does not compile" in e["message"] and "nothing" in e["message"], e
         p.send_text(json.dumps({"type": "show", "n": r["n"]}))
         assert "cannot be shown" in recv(p, "error")["message"]
+        # one whose check does not end: its worker is replaced, it is marked, the room goes on
+        r = hand_in(s, ENDLESS)
+        e = next(e for e in checked(p, r["n"])["items"] if e["n"] == r["n"])
+        assert e["status"] == "broken" and "deadline" in e["message"], e
+        p.send_text(json.dumps({"type": "update", "seq": 3, "slide": SLIDE,
+                                "demos": {VIEW: {"params": {"view": "full", "roughness": 0.45}}}}))
+        assert "handin" not in frame(f, lambda h: h["seq"] == 3, timeout=120)[0]
 
 
 def test_a_shown_handin_that_hangs_is_taken_off_and_the_room_goes_on(client):

@@ -311,7 +311,7 @@ export class Classroom {
       const pane = d.exercise;
       if (!pane) continue;
       let box = pane.el.querySelector(".ex-handins");
-      if (!box) { box = h("div", { class: "ex-handins", "aria-label": "hand-ins" }); pane.el.querySelector(".ex-head").after(box); }
+      if (!box) { box = h("div", { class: "ex-handins", role: "region", "aria-label": "hand-ins" }); pane.el.querySelector(".ex-head").after(box); }
       const mine = H.items.filter((e) => e.view === d.id).reverse();
       const status = { checking: "checking…", passed: "✓ passes the check", failed: "✗ fails the check", broken: "✗ broken", unchecked: "not checked" };
       box.replaceChildren(h("b", {}, mine.length ? `Hand-ins (${mine.length}, the last ${H.max} kept)` : "No hand-ins yet"),
