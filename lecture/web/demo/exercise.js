@@ -268,8 +268,8 @@ Object.assign(ExercisePane.prototype, {
   // entry: {n, label, source, params, compile} (compile: this page draws it with its own socket,
   // the presenter's), or null: the page's own text back
   showHandin(entry) {
-    const was = this.shown;
-    if ((was && was.n) === (entry && entry.n) && !!was === !!entry) {
+    const was = this.shown || null;
+    if ((was ? was.n : null) === (entry ? entry.n : null)) {  // the same one (or still none): its values only
       if (entry) this.shown = entry;
       return;
     }
