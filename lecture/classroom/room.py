@@ -189,13 +189,17 @@ class Room:
             self._task(self._send_handins())
         shown = state.get("shown") or {"handin": None, "v": 0}
         if shown["v"] != self._shown_v:
-            self._shown_v, self.shown, self.shown_brdf = shown["v"], shown["handin"], None
-            if self.shown is not None:
+            was = self.shown["n"] if self.shown else None
+            self._shown_v, self.shown = shown["v"], shown["handin"]
+            if self.shown is None:
+                self.shown_brdf = None
+            elif self.shown_brdf is None or self.shown_brdf.digest != self.shown["digest"]:
                 try:  # pure text, accepted at hand-in: parsed again in every process
                     self.shown_brdf = brdffile.parse(self.shown["source"], self.shown["label"])
                 except BrdfError:
-                    self.shown = None
-            self._task(self._send_handins())  # the presenters' list says which is shown
+                    self.shown, self.shown_brdf = None, None
+            if (self.shown["n"] if self.shown else None) != was:
+                self._task(self._send_handins())  # the presenters' list says which is shown
         if self.frame_source is not None and not handins_only:
             now = time.monotonic()
             moving, self._last_state_t = now - self._last_state_t < PUSH_DRAG_S, now
@@ -435,7 +439,10 @@ class Room:
         if isinstance(n, bool) or not isinstance(n, int):
             return {"type": "error", "request_type": "show",
                     "message": f"n={str(n)[:20]!r} is not allowed: the number of a hand-in, or null to stop"}
-        entry = next((e for e in await self.store.handins() if e["n"] == n), None)
+        if self.shown is not None and self.shown["n"] == n:
+            entry = self.shown  # the one shown, its values moved: the store is not asked again
+        else:
+            entry = next((e for e in await self.store.handins() if e["n"] == n), None)
         if entry is None:
             return {"type": "error", "request_type": "show",
                     "message": f"hand-in {n} is not kept: the room keeps its last {MAX_HANDINS} hand-ins"}
@@ -443,7 +450,8 @@ class Room:
             return {"type": "error", "request_type": "show",
                     "message": f"{entry['label']} cannot be shown: {entry.get('message') or 'it failed'}"}
         try:
-            brdf = brdffile.parse(entry["source"], entry["label"])
+            brdf = self.shown_brdf if entry is self.shown and self.shown_brdf else \
+                brdffile.parse(entry["source"], entry["label"])
             params = validate(msg.get("params") or {}, {p.name: p for p in brdf.params})
         except (BrdfError, ParamError) as e:
             return {"type": "error", "request_type": "show", "message": f"{entry['label']}: {e}"}
@@ -476,7 +484,7 @@ class Room:
             self.wrong.succeeded(m.addr)
         m.role, m.status = "presenter", "presenter"
         m.sent_handins = -1
-        m.wake.set()  # the hand-ins list
+        self._task(self._send_handins())  # the hand-ins list, with the shown one's current values
         await self.store.set_member(m.id, m.status)
         self.counts_changed()
         return {"type": "hello", "role": "presenter"}
