@@ -283,7 +283,7 @@ class Room:
             items = await self.store.handins()
             shown = self.shown
             text = json.dumps({"type": "handins", "items": items, "max": MAX_HANDINS,
-                               "every_s": HANDIN_EVERY_S, "shown": shown["n"] if shown else None,
+                               "shown": shown["n"] if shown else None,
                                "shown_params": shown["params"] if shown else None})
             self.handins_text = ((self.handins_text or (0,))[0] + 1, text)
         for m in self.members.values():

@@ -235,6 +235,7 @@ export class Classroom {
       const entry = this.lecturer.demos[d.id], pins = this.lecturer.pins[d.id];
       if (entry) this.applyDemo(d, entry);
       if (pins) this.applyPins(d, pins);
+      if (d.exercise) this.applyShown();
     }
   }
   onSlide() {
