@@ -250,7 +250,8 @@ export class Classroom {
   onFragment() { if (this.role === "presenter") { this.queue.slide = true; this.flushSoon(); } }
   // the hand-in the lecturer shows: in the editor of its demo while this page follows
   applyShown() {
-    const s = this.role === "follower" && !this.detached ? this.lecturer.shown || null : null;
+    if (this.role !== "follower" || this.claiming) return;  // the presenter's own: listHandins
+    const s = !this.detached ? this.lecturer.shown || null : null;
     for (const d of this.deck.demos.values()) if (d.exercise) d.exercise.showHandin(s && s.view === d.id ? s : null);
   }
   handIn(d, source) {
