@@ -7,10 +7,12 @@
 #   docker compose up                        (two servers, Redis, nginx on :8080; see compose.yaml)
 
 # -- the front-end libraries, pinned by package-lock.json (npm ci), only to build the wheel --------
+# (the exercise's editor: CodeMirror's modules bundled into one, as `make setup` does)
 FROM node:20-bookworm-slim AS assets
 WORKDIR /src
 COPY package.json package-lock.json ./
-RUN npm ci --no-audit --no-fund --loglevel=error
+COPY bundles bundles
+RUN npm ci --no-audit --no-fund --loglevel=error && npm run --silent bundle
 
 # -- the wheel (make dist: slides, shaders and the libraries inside the package) ----------------
 FROM python:3.11-slim-bookworm AS wheel

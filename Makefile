@@ -7,6 +7,8 @@ HOST ?= 127.0.0.1
 PORT ?= 8000
 CLASSROOM_HOST ?= 0.0.0.0
 CLUSTER_DIR ?= build/cluster
+# the exercise's editor: CodeMirror's modules bundled into one ES module (bundles/codemirror.js), served as /vendor/codemirror
+EDITOR_BUNDLE := node_modules/.bundles/codemirror/codemirror.js
 
 # Debian packages the project needs: Mesa's EGL/GL (headless rendering) and chromium (tests).
 SYSTEM_LIBS := libegl1 libegl-mesa0 libgl1-mesa-dri libgles2 libglib2.0-0 libxrender1 libxext6 libx11-6 libgomp1
@@ -16,7 +18,7 @@ SYSTEM_CLUSTER := redis-server nginx
 
 .PHONY: setup system system-test system-cluster serve classroom cluster dist test bench figures static handout lint clean
 
-setup: system $(VENV)/.installed node_modules/.installed
+setup: system $(VENV)/.installed node_modules/.installed $(EDITOR_BUNDLE)
 
 # Installs missing Debian packages when run as root; otherwise prints the exact command.
 define ensure_debs
@@ -46,6 +48,9 @@ $(VENV)/.installed: pyproject.toml constraints.txt
 node_modules/.installed: package.json package-lock.json
 	npm ci --no-audit --no-fund --loglevel=error
 	touch $@
+
+$(EDITOR_BUNDLE): bundles/codemirror.js node_modules/.installed
+	npm run --silent bundle
 
 serve: setup
 	$(VENV)/bin/pbr-lecture serve --host $(HOST) --port $(PORT)

@@ -5,8 +5,9 @@ The wheel is built (pip wheel, setuptools) from a staged copy of the sources und
 build/dist-src, where the files that live outside the package in the repository are put inside
 it: shaders/ -> lecture/shaders/, slides/ -> lecture/slides/, and the front-end libraries the
 server serves from node_modules (reveal.js, KaTeX, uPlot: their dist/ folders, pinned by
-package-lock.json) -> lecture/vendor/<name>/. The modules look there when the repository's
-folders are absent (lecture.gpu.shaders, lecture.deck.slides, lecture.serve.app).
+package-lock.json; CodeMirror: the one module `make setup` bundles) -> lecture/vendor/<name>/. The
+modules look there when the repository's folders are absent (lecture.gpu.shaders,
+lecture.deck.slides, lecture.serve.app).
 """
 from __future__ import annotations
 
@@ -26,7 +27,9 @@ import venv
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-VENDOR = ("reveal.js", "katex", "uplot")  # lecture.serve.app serves each one's dist/ as /vendor/<name>
+# lecture.serve.app serves each one as /vendor/<name>: name -> (its folder in node_modules, the package of its licence)
+VENDOR = {"reveal.js": ("reveal.js/dist", "reveal.js"), "katex": ("katex/dist", "katex"),
+          "uplot": ("uplot/dist", "uplot"), "codemirror": (".bundles/codemirror", "codemirror")}
 
 
 def stage(dest: Path) -> Path:
@@ -39,12 +42,12 @@ def stage(dest: Path) -> Path:
         shutil.copy2(ROOT / f, dest / f)
     shutil.copytree(ROOT / "shaders", dest / "lecture" / "shaders", ignore=ignore)
     shutil.copytree(ROOT / "slides", dest / "lecture" / "slides", ignore=ignore)
-    for pkg in VENDOR:
-        src = ROOT / "node_modules" / pkg / "dist"
+    for pkg, (folder, licensed) in VENDOR.items():
+        src = ROOT / "node_modules" / folder
         if not src.is_dir():
-            raise SystemExit(f"dist: {src} is missing: run `make setup` first (npm ci)")
+            raise SystemExit(f"dist: {src} is missing: run `make setup` first (npm ci, the editor's bundle)")
         shutil.copytree(src, dest / "lecture" / "vendor" / pkg, ignore=ignore)
-        lic = next((p for p in (ROOT / "node_modules" / pkg).glob("LICENSE*")), None)
+        lic = next((p for p in (ROOT / "node_modules" / licensed).glob("LICENSE*")), None)
         if lic:
             shutil.copy2(lic, dest / "lecture" / "vendor" / pkg / "LICENSE")
     return dest
@@ -114,7 +117,7 @@ def check(wheel: Path, work: Path | None = None, timeout: float = 180.0) -> dict
                     raise RuntimeError("the installed pbr-lecture did not serve:\n" + log)
                 time.sleep(0.3)
         for path in ("/", "/vendor/katex/katex.min.css", "/vendor/reveal.js/reveal.js", "/vendor/uplot/uPlot.min.css",
-                     "/static/deck/main.js", "/api/still/ggx.jpg?size=64"):
+                     "/vendor/codemirror/codemirror.js", "/static/deck/main.js", "/api/still/ggx.jpg?size=64"):
             with urllib.request.urlopen(url + path, timeout=60) as r:
                 out[path] = (r.status, len(r.read()))
         mod = subprocess.run([str(py), "-c", "import lecture, sys; print(lecture.__file__)"], cwd=cwd,

@@ -23,7 +23,7 @@ from lecture.classroom.routes import mount
 from lecture.deck.slides import SLIDES_DIR, SlideError, load_deck
 from lecture.model.params import ParamError
 from lecture.serve import jobs, workers
-from lecture.serve.assets import WEB, CachedStaticFiles, HeadAsGet, _vendor_dir, theme
+from lecture.serve.assets import VENDOR, WEB, CachedStaticFiles, HeadAsGet, _vendor_dir, theme
 from lecture.serve.metrics import Metrics, event, setup_logging
 from lecture.serve.page import render_page
 from lecture.serve.scheduler import Client, Job, Refused, Scheduler, params_key
@@ -109,7 +109,7 @@ def create_app(render_workers: int | None = None, warm: bool = True, classroom=N
             raise HTTPException(404, f"no font {name!r}")
         return Response(data, media_type="font/" + name.rsplit(".", 1)[1],
                         headers={"Cache-Control": "public, max-age=31536000, immutable"})
-    for pkg in ("reveal.js", "katex", "uplot"):
+    for pkg in VENDOR:
         d = _vendor_dir(pkg)
         if d.is_dir():
             app.mount(f"/vendor/{pkg}", CachedStaticFiles(directory=d), name=pkg)

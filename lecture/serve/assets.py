@@ -28,8 +28,14 @@ NODE_MODULES = Path(os.environ.get("PBR_NODE_MODULES", ROOT / "node_modules"))
 VENDORED = Path(__file__).resolve().parents[1] / "vendor"  # in a wheel (make dist): <pkg>/ is that package's dist/
 
 
+# served as /vendor/<name>: each one's dist/ in node_modules; CodeMirror's modules are bundled into one at
+# set-up (`make setup`: bundles/codemirror.js, esbuild), in node_modules/.bundles/codemirror/
+VENDOR = ("reveal.js", "katex", "uplot", "codemirror")
+BUNDLED = ("codemirror",)
+
+
 def _vendor_dir(pkg: str) -> Path:
-    d = NODE_MODULES / pkg / "dist"
+    d = NODE_MODULES / ".bundles" / pkg if pkg in BUNDLED else NODE_MODULES / pkg / "dist"
     return d if d.is_dir() or not (VENDORED / pkg).is_dir() else VENDORED / pkg
 
 

@@ -6,7 +6,7 @@
 // What it is handed (by the entry module, startDeck): the page's data (deck/boot.js readPage), the stats
 // (deck/stats.js), a Transport (deck/transport.js's interface: the server's socket or the static
 // copy's precomputed frames) and the print view, if any. What a Demo reads of it: transport, url,
-// stats, receiver, initial, revealReady, abConventions, afterFirstPaint().
+// stats, receiver, initial, revealReady, abConventions, afterFirstPaint(), page.assetBase (the exercise's editor).
 import { UrlState } from "./url.js";
 import { Maths } from "./maths.js";
 import { Study } from "./study.js";

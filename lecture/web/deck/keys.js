@@ -26,8 +26,9 @@ export class Keys {
       this.pointer = false;
       if (e.key !== "Escape" || !controlFocused(doc)) return;
       const a = doc.activeElement;
-      // a select with its list open closes it itself; a text field keeps Escape for its own use
-      if (a.matches("textarea, [contenteditable=true]")) return;
+      // a select with its list open closes it itself; a text field keeps Escape for its own use, and so
+      // does the exercise's editor (CodeMirror: Escape then Tab leaves it, Escape closes its search panel)
+      if (a.matches("textarea, [contenteditable=true]") || a.closest(".cm-editor")) return;
       e.stopPropagation();
       this.toSlide(a);
     };

@@ -5,8 +5,12 @@
 // of the state with the largest error, the verdict with its tolerance, each state's largest error
 // and where it is.
 //
-// The editor is a <textarea> with a gutter of line numbers (a plain first step; no editor library).
-// It is a pane (demo/panes.js's seam, slot "brdf"): the demo routes replies of type brdf and
+// The editor is CodeMirror 6 (bundles/codemirror.js: one ES module served as /vendor/codemirror/codemirror.js),
+// loaded when the pane first opens: line numbers, C highlighting (GLSL reads as C), Tab indents and
+// Escape then Tab leaves it (indentWithTab), Ctrl+Enter compiles, each compile error a lint diagnostic
+// on its line (marked in the gutter, underlined, mapped through later edits until the next compile);
+// reveal.js's keys stop at the editor. Until it is loaded the source is the exercise's starting code.
+// The pane (demo/panes.js's seam, slot "brdf"): the demo routes replies of type brdf and
 // brdf_check here, and decorate(msg) adds the BRDF's digest and its parameters to the demo's frame
 // requests while "on the ball" is checked. Messages: {type: "brdf", view, seq, source} (the reply:
 // {ok, digest, params, bound, compile_ms} or {ok: false, errors: [{line, message}], message}) and
@@ -21,20 +25,11 @@ export class ExercisePane {
     this.demo = demo; this.slot = "brdf"; this.visible = false;
     const ex = (this.ex = demo.decl.exercise);
     this.digest = null; this.params = {}; this.decls = []; this.onBall = true; this.compileSeq = null; this.checkSeq = null;
-    this.code = h("textarea", { class: "ex-code", spellcheck: "false", wrap: "off", autocapitalize: "off",
-      autocomplete: "off", "aria-label": `${ex.title}: the BRDF's text` });
-    this.code.value = ex.code;
-    this.gutter = h("pre", { class: "ex-gutter", "aria-hidden": "true" });
-    this.code.addEventListener("input", () => { this.lines(); this.count(); this.mark([]); });
-    this.code.addEventListener("scroll", () => { this.gutter.scrollTop = this.code.scrollTop; });
-    this.code.addEventListener("keydown", (e) => {
-      if (e.key === "Tab") {  // a tab indents (four spaces) instead of leaving the editor
-        e.preventDefault();
-        this.code.setRangeText("    ", this.code.selectionStart, this.code.selectionEnd, "end");
-        this.lines();
-      } else if (e.key === "Enter" && (e.ctrlKey || e.metaKey)) { e.preventDefault(); this.compile(); }
-      e.stopPropagation();  // reveal.js's keys (arrows, space, F, S...) are not for the editor
-    });
+    this.view = null; this.cm = null; this.loading = null; this.errors = [];
+    // reveal.js's keys (arrows, space, F, S...) are not for the editor (nor its search panel)
+    this.editor = h("div", { class: "ex-editor", onkeydown: (e) => e.stopPropagation() });
+    this.help = h("div", { class: "ex-help", id: `${demo.id}-ex-help` },
+      "Ctrl+Enter compiles. Tab indents; Escape then Tab leaves the editor.");
     this.bytes = h("span", { class: "ex-bytes" });
     this.status = h("div", { class: "ex-status", role: "status" });
     this.sliders = h("div", { class: "ex-sliders" });
@@ -52,7 +47,7 @@ export class ExercisePane {
     this.el = h("div", { class: "ex-panel", hidden: "" },
       h("div", { class: "ex-head" }, h("b", {}, ex.title),
         h("span", {}, ` \u2014 checked against the lecture's ${LABEL[ex.term] || ex.term}, relative error at most ${fmt(ex.tolerance)}`)),
-      h("div", { class: "ex-editor" }, this.gutter, this.code),
+      this.editor, this.help,
       h("div", { class: "ex-buttons" },
         h("button", { class: "ex-compile", onclick: () => this.compile(), title: "compile on the server (Ctrl+Enter)" }, "Compile"),
         this.checkButton,
@@ -62,12 +57,13 @@ export class ExercisePane {
       this.status, this.sliders, this.result);
     this.toggle = h("button", { class: "ex-toggle", onclick: () => this.setVisible(!this.visible, true),
       title: `${ex.title}: write a BRDF, compile it, check it against the lecture's term` }, "Your BRDF");
-    this.lines(); this.count();
+    this.count();
   }
 
   // ---- the pane's seam ----
   setVisible(v, user = false) {
     this.visible = !!v; this.el.hidden = !v;
+    if (v) this.load();
     this.toggle.classList.toggle("active", this.visible);
     this.demo.section.classList.toggle("ex-on", this.visible);
     if (user) this.demo.changed("exercise", this.visible);
@@ -108,32 +104,51 @@ export class ExercisePane {
   }
 
   // ---- the editor ----
-  lines() {
-    const n = this.code.value.split("\n").length;
-    if (n === this.nLines) return;
-    this.nLines = n;
-    this.gutter.replaceChildren(...Array.from({ length: n }, (_, i) => h("span", { "data-line": i + 1 }, `${i + 1}\n`)));
-    this.gutter.scrollTop = this.code.scrollTop;
+  load() {
+    this.loading ||= import(`${this.demo.deck.page.assetBase}vendor/codemirror/codemirror.js`)
+      .then((cm) => this.mount(cm), (e) => this.say(`the editor did not load: ${e.message}`, "bad"));
+  }
+  mount(cm) {
+    const run = () => { this.compile(); return true; };
+    this.cm = cm;
+    this.view = new cm.EditorView({ doc: this.text(), parent: this.editor, extensions: [
+      cm.basicSetup, cm.cpp(), cm.oneDark, cm.lintGutter(),
+      // before basicSetup's own Mod-Enter (a blank line below)
+      cm.Prec.highest(cm.keymap.of([{ key: "Mod-Enter", run }, { key: "Ctrl-Enter", run }])),
+      cm.keymap.of([cm.indentWithTab]),
+      cm.EditorView.contentAttributes.of({ "aria-label": `${this.ex.title}: the BRDF's text`, "aria-describedby": this.help.id }),
+      cm.EditorView.updateListener.of((u) => { if (u.docChanged) this.count(); }),
+    ] });
+    this.mark(this.errors);
+  }
+  text() { return this.view ? this.view.state.doc.toString() : this.ex.code; }
+  setText(text) {
+    if (this.view) this.view.dispatch({ changes: { from: 0, to: this.view.state.doc.length, insert: text } });
   }
   count() {
-    const n = new TextEncoder().encode(this.code.value).length;
+    const n = new TextEncoder().encode(this.text()).length;
     this.bytes.textContent = `${n} / ${this.ex.max_bytes} bytes`;
     this.bytes.classList.toggle("over", n > this.ex.max_bytes);
   }
-  mark(lines) {
-    for (const s of this.gutter.children) s.classList.toggle("bad", lines.includes(Number(s.dataset.line)));
+  // the compile's errors ({line, message}, lines 1-based) as the editor's diagnostics, each on its whole line
+  mark(errors) {
+    this.errors = errors;
+    if (!this.view) return;
+    const doc = this.view.state.doc;
+    const diagnostics = errors.filter((e) => e.line >= 1 && e.line <= doc.lines).map((e) => {
+      const line = doc.line(e.line);
+      return { from: line.from, to: line.to, severity: "error", message: e.message };
+    });
+    this.view.dispatch(this.cm.setDiagnostics(this.view.state, diagnostics));
   }
   // select line n (1-based) of the editor and scroll it into view
   goto(n) {
-    const text = this.code.value.split("\n");
-    let at = 0;
-    for (let i = 0; i < n - 1 && i < text.length; i++) at += text[i].length + 1;
-    this.code.focus();
-    this.code.setSelectionRange(at, at + (text[n - 1] || "").length);
-    const lh = parseFloat(getComputedStyle(this.code).lineHeight) || 26;
-    this.code.scrollTop = Math.max(0, (n - 4) * lh);
+    if (!this.view) return;
+    const line = this.view.state.doc.line(Math.min(Math.max(n, 1), this.view.state.doc.lines));
+    this.view.dispatch({ selection: { anchor: line.from, head: line.to }, scrollIntoView: true });
+    this.view.focus();
   }
-  restart() { this.code.value = this.ex.code; this.lines(); this.count(); this.mark([]); this.compile(); }
+  restart() { this.setText(this.ex.code); this.mark([]); this.compile(); }
   say(text, kind = "") { this.status.className = `ex-status ${kind}`.trim(); this.status.replaceChildren(text); }
 
   // ---- the server ----
@@ -141,7 +156,7 @@ export class ExercisePane {
     const d = this.demo;
     this.compileSeq = ++d.auxSeq;
     this.say("compiling\u2026");
-    if (!d.transport.send({ type: "brdf", view: d.id, seq: this.compileSeq, source: this.code.value })) {
+    if (!d.transport.send({ type: "brdf", view: d.id, seq: this.compileSeq, source: this.text() })) {
       this.compileSeq = null; this.say("not connected", "bad");
     }
   }
@@ -162,10 +177,12 @@ export class ExercisePane {
     if (!r.ok) {
       this.digest = null; this.checkButton.disabled = true;
       const errors = r.errors || [];
-      this.mark(errors.map((e) => e.line).filter((n) => n));
+      this.mark(errors);
       this.status.className = "ex-status bad";
       this.status.replaceChildren(...errors.slice(0, 6).map((e) => h("div", { class: "ex-error" },
-        e.line ? h("a", { href: "#", onclick: (ev) => { ev.preventDefault(); this.goto(e.line); } }, `line ${e.line}`) : "after the shader",
+        // a button, not a link: reveal.js takes a click on any href="#..." in a slide for a slide's address
+        e.line ? h("button", { class: "ex-line", onclick: () => this.goto(e.line), title: "select it in the editor" }, `line ${e.line}`)
+          : "after the shader",
         `: ${e.message}`)));
       this.demo.touch();
       return;
