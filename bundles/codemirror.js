@@ -4,6 +4,7 @@
 export { basicSetup, EditorView } from "codemirror";
 export { indentWithTab } from "@codemirror/commands";
 export { cpp } from "@codemirror/lang-cpp";
+export { indentUnit } from "@codemirror/language";
 export { lintGutter, setDiagnostics } from "@codemirror/lint";
 export { Prec } from "@codemirror/state";
 export { oneDark } from "@codemirror/theme-one-dark";

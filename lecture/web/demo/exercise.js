@@ -112,7 +112,7 @@ export class ExercisePane {
     const run = () => { this.compile(); return true; };
     this.cm = cm;
     this.view = new cm.EditorView({ doc: this.text(), parent: this.editor, extensions: [
-      cm.basicSetup, cm.cpp(), cm.oneDark, cm.lintGutter(),
+      cm.basicSetup, cm.cpp(), cm.indentUnit.of("    "), cm.oneDark, cm.lintGutter(),  // the .brdf files' four spaces
       // before basicSetup's own Mod-Enter (a blank line below)
       cm.Prec.highest(cm.keymap.of([{ key: "Mod-Enter", run }, { key: "Ctrl-Enter", run }])),
       cm.keymap.of([cm.indentWithTab]),
