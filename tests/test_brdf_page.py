@@ -142,9 +142,9 @@ def test_a_d_typed_into_the_editor_and_compiled_with_ctrl_enter_is_drawn():
         page.click(f"{SLIDE} .cm-content")
         page.evaluate(f"(n) => {{ const v = {PANE}.view, l = v.state.doc.line(n), at = l.from + l.text.indexOf('0.0');"
                       " v.dispatch({ selection: { anchor: at, head: at + 3 } }); }", n)
-        page.keyboard.type("alpha * alpha / (PI * pow(NdotH * NdotH * (alpha * alpha - 1.0) + 1.0, 2.0))")
-        typed = "    float D = alpha * alpha / (PI * pow(NdotH * NdotH * (alpha * alpha - 1.0) + 1.0, 2.0));  // your D here"
-        assert text(page).split("\n")[n - 1] == typed
+        ggx = "alpha * alpha / (PI * pow(NdotH * NdotH * (alpha * alpha - 1.0) + 1.0, 2.0))"
+        page.keyboard.type(ggx)  # each ( closes itself (closeBrackets), each ) typed steps over it
+        assert text(page).split("\n")[n - 1] == STARTING_D.replace("0.0", ggx)
         lines = text(page).count("\n")
         page.keyboard.press("Control+Enter")
         page_wait(page, f"(d) => {PANE}.digest !== null && {PANE}.digest !== d", digest, 60,
