@@ -422,6 +422,46 @@ def test_reduced_motion_turns_the_transitions_off(server, chromium):
     page.close()
 
 
+def test_the_exercise_editor_keeps_its_keys_and_lets_focus_go(server, chromium):
+    """The closing slide's editor (CodeMirror) open: axe finds no serious violation; reached by Tab,
+    it keeps reveal.js's keys (arrows, space, F type or move in the text, the slide stays) and Tab
+    (it indents the line by four spaces); Escape then Tab moves focus on to the Compile button, with
+    its ring, and Shift+Tab comes back into the editor."""
+    slide, editor = "your-shader", "window.__pbrTest.demos.get('your-shader').exercise.view"
+    page, problems = open_deck(chromium, f"{server}/#/{slide}")
+    show(page, slide)
+    page.click(f"#{slide} button.ex-toggle")
+    page.wait_for_function(f"() => !!{editor}", timeout=60000)
+    page.wait_for_function("() => /compiled in/.test(document.querySelector('#your-shader .ex-status').innerText)",
+                           timeout=60000)
+    blocking = [v for v in axe(page) if v["impact"] in BLOCKING]
+    assert not blocking, blocking
+    page.screenshot(path=str(ART / "a11y-exercise-1280x720.png"))
+    focus_slide(page, slide)
+    f = press_until(page, "Tab", lambda f: "cm-content" in f["cls"])
+    assert f["name"] == "Implement GGX D: the BRDF's text", f
+    doc = page.evaluate(f"{editor}.state.doc.toString()")
+    for key in ("ArrowRight", "ArrowDown", "Space", "f", "s"):
+        page.keyboard.press(key)
+        assert slide_id(page) == slide and not page.evaluate("Reveal.isOverview()"), key
+    assert page.evaluate("!document.fullscreenElement && !document.querySelector('.speaker-notes-window')")
+    changed = page.evaluate(f"{editor}.state.doc.toString()")
+    assert len(changed) == len(doc) + 3 and "fs" in changed, "space, F and S were not typed into the editor"
+    line = f"(() => {{ const s = {editor}.state; return s.doc.lineAt(s.selection.main.head).text; }})()"
+    before = page.evaluate(line)
+    page.keyboard.press("Tab")
+    assert page.evaluate(line) == "    " + before and "cm-content" in page.evaluate(FOCUSED)["cls"]
+    page.keyboard.press("Escape")
+    page.keyboard.press("Tab")
+    f = page.evaluate(FOCUSED)
+    assert f["tag"] == "button" and f["name"] == "Compile" and f["ring"] and f["visible"], f
+    page.keyboard.press("Shift+Tab")
+    assert "cm-content" in page.evaluate(FOCUSED)["cls"]
+    page.screenshot(path=str(ART / "a11y-exercise-focus-1280x720.png"))
+    assert problems == [], problems
+    page.close()
+
+
 # -- a keyboard-only walk ------------------------------------------------------------------------
 def press_until(page, key, pred, limit=60):
     """Press key until what has focus satisfies pred (a function of FOCUSED's dict)."""

@@ -113,10 +113,13 @@ export class ExercisePane {
     this.cm = cm;
     this.view = new cm.EditorView({ doc: this.text(), parent: this.editor, extensions: [
       cm.basicSetup, cm.cpp(), cm.indentUnit.of("    "), cm.oneDark, cm.lintGutter(),  // the .brdf files' four spaces
+      cm.EditorView.lineWrapping,  // the starting code's comments, read whole in the pane's width
       // before basicSetup's own Mod-Enter (a blank line below)
       cm.Prec.highest(cm.keymap.of([{ key: "Mod-Enter", run }, { key: "Ctrl-Enter", run }])),
       cm.keymap.of([cm.indentWithTab]),
-      cm.EditorView.contentAttributes.of({ "aria-label": `${this.ex.title}: the BRDF's text`, "aria-describedby": this.help.id }),
+      // tabindex: the text is a tab stop already (contenteditable); said so, axe sees its scroller reached by the keyboard
+      cm.EditorView.contentAttributes.of({ "aria-label": `${this.ex.title}: the BRDF's text`, "aria-describedby": this.help.id,
+        tabindex: "0" }),
       cm.EditorView.updateListener.of((u) => { if (u.docChanged) this.count(); }),
     ] });
     this.mark(this.errors);
