@@ -4,6 +4,7 @@ from __future__ import annotations
 import io
 import json
 import os
+import re
 import signal
 import struct
 
@@ -53,6 +54,10 @@ def test_page_has_every_slide_and_no_external_urls(client):
     for asset in ("/vendor/reveal.js/reveal.js", "/vendor/reveal.js/plugin/notes.js", "/vendor/katex/katex.min.js",
                   "/vendor/katex/katex.min.css", "/static/deck/main.js", "/static/lib/plot.js", "/static/css/deck.css"):
         assert client.get(asset).status_code == 200, asset
+    # the exercise's editor: CodeMirror bundled into one ES module at set-up, a module script's MIME type
+    cm = client.get("/vendor/codemirror/codemirror.js")
+    assert cm.status_code == 200 and "javascript" in cm.headers["content-type"], (cm.status_code, cm.headers)
+    assert re.search(r"export\s*\{[^}]*\bEditorView\b", cm.text), "no EditorView among the bundle's exports"
 
 
 def test_slide_images_load_when_shown_and_modules_are_kept_a_minute(client):

@@ -150,3 +150,26 @@ def test_plot_data_shares_repeated_parts_and_resolves_back():
     assert static._texts(values[0], memo) == json.dumps(values[0], sort_keys=True)
     assert worker_jobs.rounded({"a": [0.123456789, float("nan"), 3], "b": (1.0000049,)}) == {"a": [0.12346, None, 3],
                                                                                              "b": [1.0]}
+
+
+def test_the_closing_slide_has_no_exercise_without_a_server(tmp_path):
+    """No server compiles a BRDF in the static copy: the closing slide keeps its demo without the
+    exercise's "Your BRDF" toggle, and the copy neither carries nor asks for the editor (CodeMirror)."""
+    out, sid = tmp_path / "copy", "your-shader"
+    assert cli.main(["static", "--out", str(out), "--only", sid, "--steps", "2", "--jobs", "1"]) == 0
+    assert not (out / "vendor" / "codemirror").exists()
+    with browser() as b:
+        page = b.new_page(viewport={"width": 1280, "height": 720})
+        requests, problems = [], []
+        page.on("request", lambda r: requests.append(r.url))
+        page.on("pageerror", lambda e: problems.append(str(e)))
+        page.on("console", lambda m: m.type == "error" and problems.append(m.text))
+        page.goto((out / "index.html").as_uri() + f"#/{sid}")
+        demo = f"window.__pbrTest.demos.get('{sid}')"
+        page.wait_for_function(f"{demo} && {demo}.canvas.dataset.painted", timeout=30000)
+        assert page.evaluate(f"{demo}.exercise") is None
+        assert page.locator(f"#{sid} .ex-toggle, #{sid} .ex-panel, #{sid} .cm-editor").count() == 0
+        assert page.locator(f"#{sid} .tools button").count() > 0, "the demo's own tools are there"
+        page.close()
+    assert not problems, problems
+    assert not [u for u in requests if "codemirror" in u], requests
