@@ -10,6 +10,7 @@
 // Escape then Tab leaves it (indentWithTab), Ctrl+Enter compiles, each compile error a lint diagnostic
 // on its line (marked in the gutter, underlined, mapped through later edits until the next compile);
 // reveal.js's keys stop at the editor. Until it is loaded the source is the exercise's starting code.
+// The tests reach the editor as the pane's `view` (its EditorView: __pbrTest.demos.get(id).exercise.view).
 // The pane (demo/panes.js's seam, slot "brdf"): the demo routes replies of type brdf and
 // brdf_check here, and decorate(msg) adds the BRDF's digest and its parameters to the demo's frame
 // requests while "on the ball" is checked. Messages: {type: "brdf", view, seq, source} (the reply:
