@@ -20,9 +20,20 @@ SLIDE = f"#{VIEW}"
 WHITE = brdf_text("vec3 BRDF(vec3 L, vec3 V, vec3 N, vec3 X, vec3 Y) { return vec3(gain); }")
 
 
+PANE = f"window.__pbrTest.demos.get('{VIEW}').exercise"  # demo/exercise.js's ExercisePane
+
+
 def set_code(page, text):
-    page.evaluate("([s, t]) => { const a = document.querySelector(s + ' .ex-code'); a.value = t;"
-                  " a.dispatchEvent(new Event('input')); }", [SLIDE, text])
+    page.evaluate(f"(t) => {PANE}.setText(t)", text)
+
+
+def code(page) -> str:
+    """The exercise editor's text (CodeMirror's document)."""
+    return page.evaluate(f"() => {PANE}.text()")
+
+
+def read_only(page) -> bool:
+    return page.evaluate(f"() => {{ const p = {PANE}; return !!p.view && p.view.state.readOnly; }}")
 
 
 def status(page) -> str:
@@ -99,9 +110,9 @@ def test_a_student_hands_in_and_the_lecturer_shows_it_to_the_room():
         presenter.click(f"{item} button.ex-show")
 
         # the follower: its text in the editor, read-only, and its ball drawn with it
-        page_wait(follower, "(s) => { const c = document.querySelector(s + ' .ex-code'); return c && c.readOnly; }",
+        page_wait(follower, f"() => {{ const p = {PANE}; return !!p.view && p.view.state.readOnly; }}",
                   SLIDE, 30, "the shown hand-in in the follower's editor")
-        assert follower.input_value(f"{SLIDE} .ex-code") == WHITE
+        assert code(follower) == WHITE
         assert f"hand-in {n}" in follower.inner_text(f"{SLIDE} .ex-shown-note")
         pushed_with(follower, n)
         shown = pixels(follower, VIEW)
@@ -110,7 +121,7 @@ def test_a_student_hands_in_and_the_lecturer_shows_it_to_the_room():
         # the presenter's own ball too (the room looks at it)
         page_wait(presenter, "(s) => /compiled in/.test(document.querySelector(s + ' .ex-status').innerText)",
                   SLIDE, 60, "the presenter's page compiled the shown hand-in")
-        assert presenter.input_value(f"{SLIDE} .ex-code") == WHITE
+        assert code(presenter) == WHITE
         assert "shown to the room" in presenter.inner_text(item)
 
         # the presenter moves the hand-in's own slider (gain): the room's ball follows
@@ -125,9 +136,8 @@ def test_a_student_hands_in_and_the_lecturer_shows_it_to_the_room():
             s.value = 1; s.dispatchEvent(new Event('input', {bubbles: true})); }""")
 
         # the students who handed in keep their own work (they are on their own)
-        assert student.input_value(f"{SLIDE} .ex-code") == WHITE and not student.evaluate(
-            "document.querySelector('#your-shader .ex-code').readOnly")
-        assert other.input_value(f"{SLIDE} .ex-code") != WHITE
+        assert code(student) == WHITE and not read_only(student)
+        assert code(other) != WHITE
 
         for page, name in ((presenter, "presenter"), (follower, "follower")):
             for w, h in ((1920, 1080), (1280, 720)):
@@ -137,9 +147,9 @@ def test_a_student_hands_in_and_the_lecturer_shows_it_to_the_room():
 
         # stopped: the follower's own text, editable, and the lecture's ball
         presenter.click(f"{SLIDE} .ex-unshow")
-        page_wait(follower, "(s) => !document.querySelector(s + ' .ex-code').readOnly", SLIDE, 30,
+        page_wait(follower, f"() => !{PANE}.view.state.readOnly", SLIDE, 30,
                   "the follower's editor back")
-        assert follower.input_value(f"{SLIDE} .ex-code") != WHITE
+        assert code(follower) != WHITE
         pushed_with(follower, None)
         assert np.abs(pixels(follower, VIEW) - lecture).mean() < 3
         for name, (_, problems) in room["pages"].items():
