@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from harness import ROOT, browser, served
+from test_brdf_page import MARKER
 from test_brdf_server import brdf_text
 from test_classroom_e2e import goto_slide, open_page, pixels
 from waiting import page_wait, settled
@@ -97,7 +98,8 @@ def test_a_student_hands_in_and_the_lecturer_shows_it_to_the_room():
         page_wait(other, "(s) => document.querySelector(s + ' .ex-status.bad .ex-error')", SLIDE, 30,
                   lambda: f"the refused hand-in's error (status: {status(other)!r})")
         assert status(other).startswith("line 4:") and "outside min 0 to max 4" in status(other), status(other)
-        assert other.inner_text(f"{SLIDE} .ex-gutter span.bad").strip() == "4"
+        marker = page_wait(other, MARKER, SLIDE, 30, "the refused line's marker in the editor").json_value()
+        assert marker["line"] == "4" and marker["visible"], marker
 
         # the presenter's list: the one hand-in, checked by the server, labelled without a name
         item = f"{SLIDE} .ex-handins li[data-n='{n}']"
