@@ -375,7 +375,8 @@ def test_visual_check_every_slide_at_projector_and_laptop_sizes(server, chromium
             # a plot library that reports its canvas text must report it for every plot it drew
             if page.evaluate("!!window.__pbrTest.plot.minTextPx"):
                 missing = page.evaluate("""[...Reveal.getCurrentSlide().querySelectorAll('canvas.plot:not(.plot-lobe)')]
-                    .filter(c => c.dataset.seq && !c.dataset.minTextPx).map(c => c.dataset.kind)""")
+                    .filter(c => c.dataset.seq && !c.dataset.minTextPx && c.getClientRects().length)
+                    .map(c => c.dataset.kind)""")  # (a plot the open A/B panel hides draws no text)
                 failures += [f"{w}x{h} {s.id}: plot {k} did not report its text size" for k in missing]
             # the 3D lobe's text (from its reply's text_px) is in the report
             failures += [f"{w}x{h} {s.id}: the lobe did not report its text size" for _ in

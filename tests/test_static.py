@@ -57,18 +57,25 @@ def test_states_cover_each_slider_views_presets_and_solo_terms():
     assert static.slider_values(d.params["roughness"], 5) == [0.0, 0.25, 0.35, 0.5, 0.75, 1.0], "steps and the default"
 
 
+def open_copy(b, copy, sid):
+    """A page of the static copy at slide sid, opened from the file system once its demo painted:
+    (page, the URLs it requested, its errors, the JS expression of its demo)."""
+    page = b.new_page(viewport={"width": 1280, "height": 720})
+    requests, problems = [], []
+    page.on("request", lambda r: requests.append(r.url))
+    page.on("pageerror", lambda e: problems.append(str(e)))
+    page.on("console", lambda m: m.type == "error" and problems.append(m.text))
+    page.goto((copy / "index.html").as_uri() + f"#/{sid}")
+    demo = f"window.__pbrTest.demos.get('{sid}')"
+    page.wait_for_function(f"{demo} && {demo}.canvas.dataset.painted", timeout=30000)
+    return page, requests, problems, demo
+
+
 def test_opens_from_the_file_system_scrubs_and_makes_no_network_request(copy):
     data = data_of(copy, SLIDE)
     assert data["steps"]["roughness"] == [0.0, 0.25, 0.3, 0.5, 0.75, 1.0]
     with browser() as b:
-        page = b.new_page(viewport={"width": 1280, "height": 720})
-        requests, problems = [], []
-        page.on("request", lambda r: requests.append(r.url))
-        page.on("pageerror", lambda e: problems.append(str(e)))
-        page.on("console", lambda m: m.type == "error" and problems.append(m.text))
-        page.goto((copy / "index.html").as_uri() + f"#/{SLIDE}")
-        demo = f"window.__pbrTest.demos.get('{SLIDE}')"
-        page.wait_for_function(f"{demo} && {demo}.canvas.dataset.painted", timeout=30000)
+        page, requests, problems, demo = open_copy(b, copy, SLIDE)
 
         def frame():
             # the frame canvas shows its bitmap as it is (bitmaprenderer): read through a 2D copy
@@ -159,14 +166,7 @@ def test_the_closing_slide_has_no_exercise_without_a_server(tmp_path):
     assert cli.main(["static", "--out", str(out), "--only", sid, "--steps", "2", "--jobs", "1"]) == 0
     assert not (out / "vendor" / "codemirror").exists()
     with browser() as b:
-        page = b.new_page(viewport={"width": 1280, "height": 720})
-        requests, problems = [], []
-        page.on("request", lambda r: requests.append(r.url))
-        page.on("pageerror", lambda e: problems.append(str(e)))
-        page.on("console", lambda m: m.type == "error" and problems.append(m.text))
-        page.goto((out / "index.html").as_uri() + f"#/{sid}")
-        demo = f"window.__pbrTest.demos.get('{sid}')"
-        page.wait_for_function(f"{demo} && {demo}.canvas.dataset.painted", timeout=30000)
+        page, requests, problems, demo = open_copy(b, out, sid)
         assert page.evaluate(f"{demo}.exercise") is None
         assert page.locator(f"#{sid} .ex-toggle, #{sid} .ex-panel, #{sid} .cm-editor").count() == 0
         assert page.locator(f"#{sid} .tools button").count() > 0, "the demo's own tools are there"

@@ -262,6 +262,16 @@ class Renderer:
             old.release()
         return prog
 
+    def _furnace(self, P: dict, brdf: BrdfFile, mode: int, size: tuple[int, int], grid: tuple[int, int]):
+        """shaders/furnace.frag compiled with the user's BRDF, its uniforms set for one pass of
+        ``mode`` (0 albedo, 1 a D's normalization, 2 the image slice, 3 values at directions)."""
+        prog = self._user_program("furnace", False, (), (), brdf)
+        for name, value in (("u_size", (float(size[0]), float(size[1]))), ("u_mode", mode),
+                            ("u_grid", tuple(int(g) for g in grid)), *brdf.uniforms(P).items()):
+            if name in prog:
+                prog[name].value = value
+        return prog
+
     def brdf_integrals(self, P: dict, brdf: BrdfFile, mode: str = "albedo", n: int = 16,
                        grid: tuple[int, int] = (512, 255)) -> np.ndarray:
         """Integrals of a user's BRDF over the hemisphere on the GPU (shaders/furnace.frag), its
@@ -276,18 +286,7 @@ class Renderer:
             raise RenderError(f"n={n}, grid={grid} out of range: n 1 to 256, each grid side 1 to 4096")
         rows = next(r for r in range(1, grid[0] + 1) if grid[0] % r == 0 and grid[0] // r * grid[1] <= 16384)
         gl.checked(self.ctx)
-        old, self._brdf = self._brdf, brdf
-        try:
-            prog = self._user_program("furnace", False, (), (), brdf)
-            for name, value in (("u_size", (float(n), float(rows))), ("u_mode", 0 if mode == "albedo" else 1),
-                                ("u_grid", tuple(int(g) for g in grid))):
-                if name in prog:
-                    prog[name].value = value
-            for name, value in brdf.uniforms(P).items():
-                if name in prog:
-                    prog[name].value = value
-        finally:
-            self._brdf = old
+        prog = self._furnace(P, brdf, 0 if mode == "albedo" else 1, (n, rows), grid)
         key = ("furnace", n, rows)
         if key not in self._fbos:
             self.scratch_fbo().use()
@@ -308,15 +307,7 @@ class Renderer:
         if not (2 <= size <= 1024):
             raise RenderError(f"size={size} is out of range for an image slice: allowed 2 to 1024")
         gl.checked(self.ctx)
-        old, self._brdf = self._brdf, brdf
-        try:
-            prog = self._user_program("furnace", False, (), (), brdf)
-        finally:
-            self._brdf = old
-        for name, value in (("u_size", (float(size), float(size))), ("u_mode", 2), ("u_grid", (1, 1)),
-                            *brdf.uniforms(P).items()):
-            if name in prog:
-                prog[name].value = value
+        prog = self._furnace(P, brdf, 2, (size, size), (1, 1))
         fbo = self._fbo(size, "f4")
         fbo.use()
         self.ctx.viewport = (0, 0, size, size)
@@ -339,15 +330,7 @@ class Renderer:
         dirs[:rows].reshape(-1, 4)[:m, :3] = l
         dirs[rows:].reshape(-1, 4)[:m, :3] = v
         gl.checked(self.ctx)
-        old, self._brdf = self._brdf, brdf
-        try:
-            prog = self._user_program("furnace", False, (), (), brdf)
-        finally:
-            self._brdf = old
-        for name, value in (("u_size", (float(w), float(rows))), ("u_mode", 3), ("u_grid", (1, 1)),
-                            *brdf.uniforms(P).items()):
-            if name in prog:
-                prog[name].value = value
+        prog = self._furnace(P, brdf, 3, (w, rows), (1, 1))
         tex = self.ctx.texture((w, 2 * rows), 4, dirs.tobytes(), dtype="f4")
         tex.filter = (self.ctx.NEAREST, self.ctx.NEAREST)
         key = ("eval", w, rows)
