@@ -25,6 +25,7 @@ from lecture.model.params import validate
 PLOTS = ("polar", "albedo")
 ALBEDO_ANGLES = 16          # view angles of E(v): theta_v = (i + 1/2) / 16 * 90 degrees
 YOURS = None                # your curve: the foreground's colour (the page's, a figure's), solid
+LECTURE = plotdata.OVERLAY_COLORS[3]  # the lecture's, dashed: a pink, apart in hue from the foreground and the marks
 # the lecture's terms as .brdf files (shaders/brdfs; tested equal to the built-in views): what the
 # albedo plot integrates beside yours; any other term: cook_torrance.brdf, the full f_r
 LECTURE_FILES = {"D": "ggx_d.brdf", "G": "schlick_ggx_g.brdf", "F": "fresnel_schlick.brdf",
@@ -60,7 +61,7 @@ def _polar(renderer, P, brdf, term, cos_weighted, log, at) -> dict:
         s["label"] = f"the lecture's {s['label']}"
         s["dash"] = list(plotdata.DASHES[1])
         if s.get("channel") is None:
-            s["color"] = plotdata.OVERLAY_COLORS[0]
+            s["color"] = LECTURE
     yours = plotdata._series(name, mine, YOURS)
     for s in yours:
         s["dash"] = []
@@ -87,7 +88,7 @@ def _albedo(renderer, P, brdf, term) -> dict:
     what = TERM_NAMES.get(term or "", "f_r")
     series = [dict(label=f"{_mine(brdf)}: E(n.v)", y=plotdata._lists(e_mine), channel=None, color=YOURS, dash=[]),
               dict(label=f"the lecture's {what}: E(n.v)", y=plotdata._lists(e_ours), channel=None,
-                   color=plotdata.OVERLAY_COLORS[0], dash=list(plotdata.DASHES[1]))]
+                   color=LECTURE, dash=list(plotdata.DASHES[1]))]
     worst = int(np.argmax(e_mine))
     top = max(1.0, float(np.max(e_mine)), float(np.max(e_ours)))
     return plotdata._styled({
