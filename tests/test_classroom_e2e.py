@@ -6,6 +6,7 @@ from __future__ import annotations
 import base64
 import io
 import json
+import time
 import urllib.request
 
 import numpy as np
@@ -139,7 +140,13 @@ def test_presenter_drives_followers_detach_and_snap_back(room):
         wait_param(p, "roughness", r)
         wait_frame_after(p)
     wait_frame_after(presenter)
-    after_a, after_b = pixels(page_a), pixels(page_b)
+    # the room's frames reach each follower on its own socket: both show the resting one within seconds
+    deadline = time.monotonic() + 10.0
+    while True:
+        after_a, after_b = pixels(page_a), pixels(page_b)
+        if np.abs(after_a - after_b).mean() < 1.0 or time.monotonic() > deadline:
+            break
+        time.sleep(0.25)
     assert np.abs(after_a - before).mean() > 2, "the follower's canvas did not change"
     assert np.abs(after_a - after_b).mean() < 1.0, "two followers show different frames of one state"
     # the room pushed those frames (rendered once for the room): a follower asks for none itself
