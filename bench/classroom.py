@@ -11,7 +11,7 @@ each state and then its frame (latest wins per follower).
 - classroom_renders_per_state: frame renders the server's workers ran during the drag (its
   /metrics) per distinct state delivered to anyone (every request here has the same size and
   quality); 1 when identical requests are rendered once and fanned out (below 1 where the frame
-  cache serves a revisited state). Under load the server renders drafts smaller (192 px), so one
+  cache serves a revisited state). Under load the server renders drafts smaller (0.6 of their size), so one
   state can reach some at 320 and others at 192: classroom_renders_per_state_and_size counts
   renders per distinct (state, size) delivered.
 - classroom_<N>_followers_state_ms_p95: the same for the state alone (the classroom socket's
@@ -39,7 +39,7 @@ from lecture.classroom.store import LocalClassroomStore
 from tests.harness import served
 
 DEMO = "ggx"
-DRAFT_SIZE = 320      # the page's frame size while a slider moves (lecture/web/demo/demo.js DRAG_SIZE)
+DRAFT_SIZE = 320      # the presenter's draft size (where lecture/web/demo/demo.js starts, PUSH_DRAFT_SIZE)
 
 
 def _pct(xs, q):

@@ -2,8 +2,8 @@
 drag, a flood from one client; each beside a single-client baseline measured in the same run.
 
 A client sends what the page sends during a 60 Hz drag on the GGX slide (lecture/web/demo/demo.js and
-demo/plotpanes.js): one frame in flight (a 320 px draft while the slider moves, the full 512 px
-frame when it rests), each 2D plot (curve_D, polar) of a newer state in the same message as the
+demo/plotpanes.js): one frame in flight (a draft while the slider moves, sized as the page sizes it
+to its measured cost, the full 512 px frame when it rests), each 2D plot (curve_D, polar) of a newer state in the same message as the
 frame request, the 3D lobe once the slider rests. Latency is from an input to the arrival of the first frame whose
 parameters are at least that new (what the page's slider_to_paint measures, less the decode).
 Clients run in separate processes (4 at most), never in the server's, on the same machine.
@@ -19,6 +19,7 @@ import struct
 import threading
 import time
 import urllib.request
+from typing import Callable
 
 import numpy as np
 import websockets
@@ -26,7 +27,40 @@ import websockets
 from tests.harness import served
 
 DEMO, PLOTS = "ggx", ("curve_D", "polar")
-HZ, DRAG_SIZE, REST_SIZE = 60.0, 320, 512
+HZ, REST_SIZE = 60.0, 512
+# the page's draft sizing (lecture/web/demo/demo.js: DRAFT_BUDGET_MS, DRAFT_SIZES, nextDraftSize,
+# measureDraft), with the time from the request to the frame's arrival as the cost (no decode here)
+DRAFT_BUDGET_MS, DRAFT_SIZES = 30.0, (128, 192, 256, 320, 384, 448, 512)
+# PBR_BENCH_DRAFT=N: every client's drafts at N px, not sized to their cost (to compare the two)
+FIXED_DRAFT = int(os.environ.get("PBR_BENCH_DRAFT", "0"))
+DRAFT_START = FIXED_DRAFT or 320
+
+
+def next_draft_size(size: int, cost_ms: float) -> int:
+    i = DRAFT_SIZES.index(size)
+    if cost_ms > DRAFT_BUDGET_MS and i > 0:
+        return DRAFT_SIZES[i - 1]
+    if i + 1 < len(DRAFT_SIZES) and cost_ms * (DRAFT_SIZES[i + 1] / size) ** 2 < 0.8 * DRAFT_BUDGET_MS:
+        return DRAFT_SIZES[i + 1]
+    return size
+
+
+class DraftSize:
+    """demo.js's draft state: the size, an average of its last costs, samples since the last step."""
+
+    def __init__(self):
+        self.size, self.cost, self.samples, self.seen = DRAFT_START, None, 0, []
+
+    def measure(self, size: int, ms: float):
+        if FIXED_DRAFT or size != self.size:
+            return
+        self.cost = ms if self.cost is None else 0.7 * self.cost + 0.3 * ms
+        self.samples += 1
+        if self.samples >= 3:
+            nxt = next_draft_size(self.size, self.cost)
+            if nxt != self.size:
+                self.cost *= (nxt / self.size) ** 2
+                self.size, self.samples = nxt, 0
 
 
 def _roughness(cid: int, i: int) -> float:
@@ -38,6 +72,8 @@ async def page_client(url: str, cid: int, seconds: float, t_start: float, on_fra
     inputs: list[tuple[int, float]] = []   # (version, time)
     frames: list[tuple[int, float]] = []   # (version rendered, arrival)
     busy = 0
+    draft = DraftSize()
+    sent_at: dict[int, tuple[float, int | None]] = {}  # seq -> (time sent, draft size or None)
     async with websockets.connect(url.replace("http://", "ws://") + "/ws", max_size=None) as ws:
         version = 0
         state = {"frame": None, "dirty_frame": False, "seq": 0,
@@ -52,8 +88,9 @@ async def page_client(url: str, cid: int, seconds: float, t_start: float, on_fra
         async def send_frame(rest=False):
             state["seq"] += 1
             msg = {"type": "frame", "view": DEMO, "seq": state["seq"], "params": params(),
-                   "size": REST_SIZE if rest else DRAG_SIZE}
+                   "size": REST_SIZE if rest else draft.size}
             seq = state["seq"]
+            sent_at[seq] = (time.perf_counter(), None if rest else draft.size)
             if not rest:
                 msg["draft"] = True
             # the 2D plots of a newer state ride in the frame's message, as the page sends them
@@ -79,6 +116,10 @@ async def page_client(url: str, cid: int, seconds: float, t_start: float, on_fra
                     h = json.loads(m[4:4 + n])
                     if h["type"] == "frame":
                         v = sent_version.pop(h["seq"], None)
+                        t_sent, size = sent_at.pop(h["seq"], (None, None))
+                        if size is not None:
+                            draft.measure(size, (now - t_sent) * 1e3)
+                            draft.seen.append(h.get("size", size))
                         if v is not None:
                             frames.append((v, now))
                             busy += bool(h.get("busy"))
@@ -138,7 +179,10 @@ async def page_client(url: str, cid: int, seconds: float, t_start: float, on_fra
         if fi < len(frames):
             lat.append((frames[fi][1] - t) * 1e3)
     drag_frames = [t for v, t in frames if v <= (final_version or 0) and t <= t0 + seconds + 0.05]
-    return {"lat": lat, "fps": len(drag_frames) / seconds, "final_ms": final_ms, "busy": busy,
+    during = [t for t in (x for _, x in frames) if t0 <= t <= t0 + seconds]
+    gap = float(np.diff([t0] + during).max() * 1e3) if during else float("inf")
+    return {"lat": lat, "fps": len(drag_frames) / seconds, "gap_ms": gap, "final_ms": final_ms, "busy": busy,
+            "draft_sizes": draft.seen,
             "frames": len(frames), "arrivals": [t for _, t in frames]}
 
 
@@ -151,10 +195,11 @@ def _group(url, cids, seconds, t_start, q):
 _next_cid = [0]
 
 
-def run_clients(url: str, n: int, seconds: float = 4.0, processes: int | None = None) -> list[dict]:
+def run_clients(url: str, n: int, seconds: float = 4.0, processes: int | None = None,
+                during: tuple[float, Callable] | None = None) -> list[dict]:
     """n page-like clients dragging at once for ``seconds``, spread over a few processes. Every
     client of every run has its own id, so its own slider values: no run is served from the
-    frames an earlier one left in the server's cache."""
+    frames an earlier one left in the server's cache. ``during`` = (s, fn): fn() s into the drag."""
     processes = processes or min(4, n)
     ctx = mp.get_context("spawn")
     q = ctx.Queue()
@@ -164,6 +209,8 @@ def run_clients(url: str, n: int, seconds: float = 4.0, processes: int | None = 
     procs = [ctx.Process(target=_group, args=(url, g, seconds, t_start, q), daemon=True) for g in groups if g]
     for p in procs:
         p.start()
+    if during is not None:
+        threading.Timer(max(0.0, t_start + during[0] - time.time()), during[1]).start()
     out = []
     for _ in procs:
         out.extend(q.get(timeout=seconds + 120))
@@ -184,6 +231,9 @@ def _summary(results: dict, name: str, clients: list[dict]):
     if ok:
         results[f"{name}_final_frame_ms_p95"] = float(np.percentile(ok, 95))
     results[f"{name}_busy_frames"] = int(sum(c["busy"] for c in clients))
+    sizes = [x for c in clients for x in c.get("draft_sizes", [])]
+    if sizes:  # the drafts' sizes as rendered (the page's measured size, or the server's busy shrink)
+        results[f"{name}_draft_px_p50"] = float(np.percentile(sizes, 50))
 
 
 def _health(url):
@@ -227,7 +277,9 @@ def bench_server(results: dict):
         run_clients(url, 1, 1.0)  # warm the page path
         _summary(results, "server_1_client", run_clients(url, 1, 4.0))
         _summary(results, "server_20_clients", run_clients(url, 20, 4.0))
-        _summary(results, "server_40_clients", run_clients(url, 40, 4.0))
+        crowd = run_clients(url, 40, 4.0)
+        _summary(results, "server_40_clients", crowd)
+        results["worker_kill_gap_40_clients_baseline_ms"] = float(max(c["gap_ms"] for c in crowd))
         _summary(results, "server_1_client_after", run_clients(url, 1, 4.0))
         # a worker killed mid-drag: the longest gap between frames, and the same drag without a kill
         results["worker_kill_gap_baseline_ms"] = asyncio.run(_kill_gap(url, kill=False))
@@ -237,6 +289,17 @@ def bench_server(results: dict):
             _wait_warm(url)
         results["worker_kill_gap_ms"] = float(np.median(gaps))
         results["worker_kill_gap_ms_max"] = float(max(gaps))
+        # the same under the 40 clients' load: each client's longest gap between frames during its
+        # drag, with a render worker SIGKILLed (or SIGSTOPped: hung until its deadline) 1.5 s in
+        _wait_warm(url)
+        for name, sig in (("kill", signal.SIGKILL), ("stop", signal.SIGSTOP)):
+            pid = _health(url)["workers"]["render"][0]
+            crowd = run_clients(url, 40, 4.0, during=(1.5, lambda pid=pid, sig=sig: os.kill(pid, sig)))
+            g = [c["gap_ms"] for c in crowd]
+            results[f"worker_{name}_gap_40_clients_ms"] = float(max(g))
+            results[f"worker_{name}_gap_40_clients_ms_p50"] = float(np.median(g))
+            results[f"worker_{name}_gap_40_clients_final_frames_missing"] = sum(c["final_ms"] is None for c in crowd)
+            _wait_warm(url)
         # two 4096 px exports during a drag (they run in the heavy worker, SCHED_IDLE)
         threads = _exports(url)
         time.sleep(1.0)

@@ -114,6 +114,55 @@ def test_keyboard_navigation_slider_and_final_state(server, chromium):
     page.close()
 
 
+def test_drafts_are_sized_to_the_measured_cost_and_labelled(server, chromium):
+    """A draft's size follows its measured cost (request to decoded bitmap): over the 30 ms budget
+    the size steps down the ladder, well under it steps up, never above the resting frame's size.
+    During a drag the draft on screen is labelled with its size; the resting frame is full size and
+    unlabelled."""
+    page = chromium.new_page(viewport={"width": 1920, "height": 1080})
+    problems = watch(page)
+    page.goto(f"{server}/#/{DEMO}")
+    wait_painted(page, DEMO)
+    step = page.evaluate("import('/static/demo/demo.js').then(m => [m.DRAFT_BUDGET_MS, m.DRAFT_SIZES,"
+                         " m.nextDraftSize(320, 45), m.nextDraftSize(320, 10), m.nextDraftSize(320, 25),"
+                         " m.nextDraftSize(128, 200), m.nextDraftSize(512, 1)])")
+    budget, ladder, slow, fast, fits, floor, top = step
+    assert budget == 30 and ladder[0] == 128 and ladder[-1] == 512
+    assert (slow, fast, fits, floor, top) == (256, 384, 320, 128, 512)
+    # the demo's own measurements: slow drafts take it down the ladder, fast ones up to the full size
+    sizes = page.evaluate("""d => { const x = window.__pbrTest.demos.get(d), full = x.frameSize(), out = [];
+        x.draft = { size: 320, cost: null, samples: 0 };
+        for (let i = 0; i < 12; i++) { x.measureDraft(x.draftSize(full), 90); out.push(x.draftSize(full)); }
+        for (let i = 0; i < 40; i++) { x.measureDraft(x.draftSize(full), 1); out.push(x.draftSize(full)); }
+        return [full, out]; }""", DEMO)
+    full, seen = sizes
+    assert seen[11] == 128 and 128 < seen[-1] <= min(512, full) and seen[-1] < full, (full, seen)
+    assert all(abs(ladder.index(b) - ladder.index(a)) <= 1 for a, b in zip(seen, seen[1:])), seen
+    page.evaluate("d => { window.__pbrTest.demos.get(d).draft = { size: 320, cost: null, samples: 0 }; }", DEMO)
+    # a drag: the drafts painted carry their label; at rest the label is gone and the frame is whole
+    slider = page.locator(f"#{DEMO} input[name=roughness]")
+    box = slider.bounding_box()
+    y = box["y"] + box["height"] / 2
+    page.mouse.move(box["x"] + box["width"] * 0.2, y)
+    page.mouse.down()
+    labels = []
+    for i in range(1, 31):
+        page.mouse.move(box["x"] + box["width"] * (0.2 + 0.6 * i / 30), y)
+        page.wait_for_timeout(16)
+        labels.append(page.evaluate(f"(() => {{ const m = document.querySelector('#{DEMO} .draft-mark');"
+                                    " return m.hidden ? null : m.textContent; })()"))
+    page.mouse.up()
+    shown = [t for t in labels if t]
+    assert shown, "no draft was labelled during the drag"
+    assert all(t.startswith("draft, ") and int(t.split()[1]) in ladder for t in shown), shown
+    demo_at_rest(page, DEMO)
+    page.wait_for_function(f"document.querySelector('#{DEMO} .draft-mark').hidden", timeout=10000)
+    assert page.evaluate(f"(() => {{ const x = window.__pbrTest.demos.get('{DEMO}');"
+                         " return x.canvas.width === x.frameSize(); })()")
+    assert problems == [], problems
+    page.close()
+
+
 def test_shared_link_reproduces_state_and_reset(server, chromium):
     page = chromium.new_page(viewport={"width": 1366, "height": 768})
     problems = watch(page)

@@ -168,8 +168,8 @@ def test_websocket_from_another_origin_is_refused(client):
 
 
 def test_under_load_drafts_are_lighter_and_say_busy_but_resting_frames_are_whole(client):
-    """More queued renders than BUSY_FACTOR per worker: drafts come at BUSY_DRAFT_SIZE with
-    busy: true in the header; a resting (non-draft) frame keeps its size."""
+    """More queued renders than BUSY_FACTOR per worker: drafts come at BUSY_DRAFT_SCALE of their
+    size (320 -> 192) with busy: true in the header; a resting (non-draft) frame keeps its size."""
     n = sched.BUSY_FACTOR * client.app.state.render_pool.workers + 4
     socks = [client.websocket_connect("/ws") for _ in range(n)]
     try:
@@ -179,7 +179,8 @@ def test_under_load_drafts_are_lighter_and_say_busy_but_resting_frames_are_whole
             s.send_text(json.dumps({"type": "frame", "view": DEMO, "seq": 1, "size": 320, "draft": True,
                                     "params": {"roughness": 0.5 + i / 1000}}))
         heads = [raw_frame(s)[0] for s in socks]
-        small = [h for h in heads if h["size"] == sched.BUSY_DRAFT_SIZE]
+        assert sched.busy_draft_size(320) == 192 and sched.busy_draft_size(192) == 128
+        small = [h for h in heads if h["size"] == sched.busy_draft_size(320)]
         assert small and all(h["busy"] for h in small), [(h["size"], h["busy"]) for h in heads]
         assert all(h["size"] == 320 for h in heads if not h["busy"])
         for i, s in enumerate(socks):

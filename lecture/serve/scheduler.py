@@ -31,9 +31,15 @@ from typing import Any, Callable
 MAX_OUTSTANDING = 8     # requests queued or in flight per connection, all demos and slots
 PLOT_DEFER_S = 0.15     # a plot waits for its page's frames at most this long
 BUSY_FACTOR = 2         # queued renders per worker above which the server counts as busy
-BUSY_DRAFT_SIZE = 192   # a draft frame's size while busy (the page asks 320 while dragging)
+BUSY_DRAFT_SCALE = 0.6  # while busy, a draft is rendered at this fraction of the size its page asked
 ACTIVE_S = 2.0          # a connection that asked within this is active (for the fair share)
 PLOT_BUSY_S = 0.25      # while busy, a page's plot of one kind is updated at most this often
+
+
+def busy_draft_size(size: int) -> int:
+    """The size a draft asked at ``size`` is rendered at while the server is busy: BUSY_DRAFT_SCALE of
+    it, a multiple of 32, at least 128 (never larger than asked): 320 -> 192, 192 -> 128."""
+    return min(size, max(128, int(size * BUSY_DRAFT_SCALE) // 32 * 32))
 
 
 class ByteLRU:
@@ -139,6 +145,7 @@ class Scheduler:
         self.shared = 0     # requests answered by another's render in flight
         self.tasks: set[asyncio.Task] = set()
         self._later: set[str] = set()
+        self._busy = (0.0, False)  # (when, busy()): counted again after a request or a millisecond
 
     # -- connections -------------------------------------------------------------------------------
     def add(self, client: Client):
@@ -153,6 +160,7 @@ class Scheduler:
     # -- requests ----------------------------------------------------------------------------------
     def submit(self, client: Client, job: Job):
         """Queue ``job`` for ``client`` (latest wins per slot); raises Refused past the bound."""
+        self._busy = (0.0, False)
         client.last_request = time.monotonic()
         if job.slot in client.pending:
             del client.pending[job.slot]  # latest wins: the older queued request is dropped
@@ -173,7 +181,12 @@ class Scheduler:
                    if j.pool == pool and (kind is None or j.kind == kind))
 
     def busy(self) -> bool:
-        return self.backlog("render", "frame") > BUSY_FACTOR * self.pools["render"].workers
+        # asked for every job started and every frame delivered: the backlog is counted again after a
+        # new request (submit) or, as jobs leave the queues, once a millisecond
+        now = time.monotonic()
+        if now - self._busy[0] > 0.001:
+            self._busy = (now, self.backlog("render", "frame") > BUSY_FACTOR * self.pools["render"].workers)
+        return self._busy[1]
 
     def _active(self) -> int:
         now = time.monotonic()

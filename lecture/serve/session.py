@@ -21,7 +21,7 @@ from lecture.model.brdffile import BrdfCompileError, BrdfError, BrdfFile
 from lecture.model.params import VIEWS, ParamError, validate
 from lecture.serve import jobs
 from lecture.serve.metrics import Metrics
-from lecture.serve.scheduler import BUSY_DRAFT_SIZE, Client, Job, Refused, Scheduler, params_key
+from lecture.serve.scheduler import Client, Job, Refused, Scheduler, busy_draft_size, params_key
 from lecture.serve.workers import WorkerFailed
 
 MAX_MESSAGE = 16 * 1024
@@ -343,7 +343,7 @@ class Session(Client):
             if frame.info.get("brdf") is not None:
                 sub["brdf"] = frame.info["brdf"].digest
             try:
-                self.scheduler.submit(self, self._job(sub, P=frame.args[0]))
+                self.scheduler.submit(self, self._job(sub, P=frame.args[0], pk=frame.key[1]))
             except Refused as e:
                 self.error(str(e), sub)
             except (BadRequest, ParamError, SlideError) as e:
@@ -355,22 +355,24 @@ class Session(Client):
             self.tokens = max(self.tokens, 1.0)
             asyncio.get_running_loop().create_task(self.on_message(text))
 
-    def _job(self, msg: dict, P: dict | None = None) -> Job:
+    def _job(self, msg: dict, P: dict | None = None, pk: str | None = None) -> Job:
+        """The job of a message; ``P`` and its key ``pk``: a bundled plot's frame's, validated once."""
         kind = msg.get("type", "frame")
         if kind not in JOBS:
             raise BadRequest(f"type={str(kind)[:20]!r} is not allowed: one of {', '.join(JOBS)}")
         demo = _demo(msg.get("view"))
         seq = _int(msg, "seq", 0, 2 ** 53)
         brdf = self._brdf_of(msg, demo, kind)
-        if brdf is not None and P is None:
-            P = _validated_brdf(demo, brdf, msg.get("params", {}))
-            pk = params_key(P) + "|brdf " + brdf.digest  # a BRDF's frames are its own, whatever the values
-        elif brdf is not None:
-            pk = params_key(P) + "|brdf " + brdf.digest
-        elif P is None:
-            P, pk = _validated(demo, msg["view"], msg.get("params", {}))
-        else:
-            pk = params_key(P)
+        if P is None or pk is None:
+            if brdf is not None and P is None:
+                P = _validated_brdf(demo, brdf, msg.get("params", {}))
+                pk = params_key(P) + "|brdf " + brdf.digest  # a BRDF's frames are its own, whatever the values
+            elif brdf is not None:
+                pk = params_key(P) + "|brdf " + brdf.digest
+            elif P is None:
+                P, pk = _validated(demo, msg["view"], msg.get("params", {}))
+            else:
+                pk = params_key(P)
         info = {"type": kind, "view": msg["view"], "seq": seq, "brdf": brdf}
         return JOBS[kind](msg, demo, P, pk, info)
 
@@ -526,7 +528,7 @@ def _frame_job(msg, demo, P, pk, info) -> Job:
     def frame_job(size):
         return Job(("frame", info["view"], slot), ("frame", pk, size, "jpeg", quality), "render",
                    jobs.job_frame, (P, size, "jpeg", quality, brdf), kind="frame", draft=draft, info=info,
-                   shrink=lambda j: frame_job(min(size, BUSY_DRAFT_SIZE)), retry=brdf is None)
+                   shrink=lambda j: frame_job(busy_draft_size(size)), retry=brdf is None)
     return frame_job(size)
 
 

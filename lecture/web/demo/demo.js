@@ -26,7 +26,23 @@ import { attach as attachExercise } from "./exercise.js";
 import { decodeJpeg, frameCanvas } from "./frames.js";
 import { Description } from "./describe.js";
 
-const DRAG_MS = 120, DRAG_SIZE = 320;
+const DRAG_MS = 120;
+// a draft's size follows what a draft costs here: the page measures each draft from its request to
+// its decoded bitmap and takes the largest size of the ladder whose cost, scaled by its area, fits
+// the budget (two 60 Hz frames); measured, not fixed, it is smaller on a loaded server or a slow
+// machine and larger on a fast one, and never above the resting frame's size
+export const DRAFT_BUDGET_MS = 30, DRAFT_SIZES = [128, 192, 256, 320, 384, 448, 512];
+const DRAFT_START = 320;
+
+// the draft size for a cost of ``costMs`` measured at ``size``: one step of the ladder at a time,
+// down when the cost is over the budget, up when the next size's cost would fit it with room
+export function nextDraftSize(size, costMs, budget = DRAFT_BUDGET_MS, sizes = DRAFT_SIZES) {
+  const i = Math.max(0, sizes.indexOf(size));
+  const at = (j) => costMs * (sizes[j] / size) ** 2;
+  if (costMs > budget && i > 0) return sizes[i - 1];
+  if (i + 1 < sizes.length && at(i + 1) < 0.8 * budget) return sizes[i + 1];
+  return sizes[i];
+}
 
 export class Demo extends EventTarget {
   // deck: the Deck (deck/deck.js): transport, url, stats, receiver, initial, revealReady, abConventions, afterFirstPaint()
@@ -43,6 +59,7 @@ export class Demo extends EventTarget {
     this.seq = 0; this.auxSeq = 0; this.drawnSeq = -1; this.inFlight = null; this.dirty = false;
     this.version = 0; this.pendingInputs = []; this.requestedVersion = {};
     this.framePainted = false; this.firstFrameWaiters = [];
+    this.draft = { size: DRAFT_START, cost: null, samples: 0 };  // the draft size and its measured cost
     this.panes = {};
     const { params, errors } = deck.url.read(this.id, this.decl);
     this.params = params; this.urlErrors = errors;
@@ -66,7 +83,10 @@ export class Demo extends EventTarget {
     this.plots = new PlotPanes(this);
     this.plotState = this.plots.state;
     this.errorBox = h("div", { class: "demo-error", role: "alert" });
-    this.render = h("div", { class: "render" }, receiver ? this.still : this.canvas, this.scale.el, this.description.el);
+    // a draft on screen says so, with its size: the resting frame replaces it at full size
+    this.draftMark = h("span", { class: "draft-mark", hidden: "" });
+    this.render = h("div", { class: "render" }, receiver ? this.still : this.canvas, this.draftMark, this.scale.el,
+      this.description.el);
     const c = this.controls;
     const plots = (this.decl.plots || []).length, panes = plots + (this.decl.compare ? 1 : 0);
     // the layout (deck.css) sizes the render and the plots from what the slide has: with plots,
@@ -209,13 +229,29 @@ export class Demo extends EventTarget {
     const px = Math.max(r.width, 64) * (window.devicePixelRatio || 1);
     return (this.sizeCache = Math.min(1024, Math.max(128, Math.floor(px / 64) * 64)));
   }
+  // the size of the next draft: the ladder's size the measured cost points to, at most the full size
+  draftSize(full) {
+    const sizes = DRAFT_SIZES.filter((s) => s < full);
+    if (!sizes.length) return full;
+    return Math.min(this.draft.size, sizes[sizes.length - 1]);
+  }
+  // a draft's cost from its request to its decoded bitmap (ms): an average of the last few at its
+  // size; after three at one size the size moves one step (nextDraftSize)
+  measureDraft(size, ms) {
+    const d = this.draft;
+    if (size !== d.size) Object.assign(d, { size, cost: null, samples: 0 });  // capped by the full size
+    d.cost = d.cost === null ? ms : 0.7 * d.cost + 0.3 * ms;
+    if (++d.samples < 3) return;
+    const next = nextDraftSize(d.size, d.cost);
+    if (next !== d.size) { d.cost *= (next / d.size) ** 2; d.size = next; d.samples = 0; }
+  }
   requestFrame(evenIfOut = false) {
     if (this.inFlight !== null && !evenIfOut) { this.dirty = true; return; }
     // while a slider moves, frames come at a lower resolution (less to render, send and
     // decode); once it rests, the full-resolution frame of the final state follows
     const full = this.frameSize();
     const moving = this.moving();
-    const size = moving ? Math.min(full, DRAG_SIZE) : full;
+    const size = moving ? this.draftSize(full) : full;
     clearTimeout(this.refineTimer);
     if (moving) this.refineTimer = setTimeout(() => this.requestFrame(), DRAG_MS + 10);
     const msg = { type: "frame", view: this.id, seq: ++this.seq, size, params: this.requestParams() };
@@ -226,7 +262,8 @@ export class Demo extends EventTarget {
     if (plots.length) msg.plots = plots;
     this.requestedVersion[msg.seq] = this.version;
     if (this.transport.send(msg)) {
-      this.inFlight = msg.seq; this.inFlightDraft = moving; this.dirty = false; this.sentAt = performance.now();
+      this.inFlight = msg.seq; this.inFlightDraft = moving; this.inFlightSize = size; this.dirty = false;
+      this.sentAt = performance.now();
       for (const p of Object.values(this.panes)) p.request(moving);  // the extra panes follow
     } else this.plots.unbundle(plots);
   }
@@ -272,6 +309,14 @@ export class Demo extends EventTarget {
     this.errorTimer = setTimeout(() => (this.errorBox.textContent = ""), 6000);
   }
 
+  markDraft(px) {
+    const m = this.draftMark;
+    if (!px) { if (!m.hidden) m.hidden = true; return; }
+    const text = `draft, ${px} px`;
+    if (m.textContent !== text) m.textContent = text;
+    if (m.hidden) m.hidden = false;
+  }
+
   // a frame the classroom pushed (modes/classroom.js): the lecturer's state ``version`` of this demo,
   // drawn as a reply is, numbered after every frame this page asked for
   onPushed(header, payload, version) {
@@ -282,7 +327,9 @@ export class Demo extends EventTarget {
 
   async onFrame(header, payload) {
     const stats = this.stats, tArrive = performance.now();
+    let sent = null;  // the request this replies to, if it is the one in flight
     if (header.seq === this.inFlight) {
+      sent = { size: this.inFlightSize, at: this.sentAt, draft: this.inFlightDraft };
       this.inFlight = null; this.retries = 0;
       stats.roundTrips = stats.roundTrips || [];
       if (stats.roundTrips.length < 5000) stats.roundTrips.push([performance.now() - this.sentAt, header.render_ms, header.server_ms]);
@@ -291,12 +338,14 @@ export class Demo extends EventTarget {
     else this.plots.flush();                      // plots left behind with no frame to ride
     const bitmap = await decodeJpeg(payload);
     const tDecoded = performance.now();
+    if (sent && sent.draft) this.measureDraft(sent.size, tDecoded - sent.at);
     if (header.seq <= this.drawnSeq) { bitmap.close(); return; }  // never draw an older frame over a newer one
     this.drawnSeq = header.seq;
     stats.timeline.draws = stats.timeline.draws || [];
     if (stats.timeline.draws.length < 3) stats.timeline.draws.push([header.seq, performance.now()]);
     const bitmap_w = bitmap.width;
     this.show(bitmap);
+    this.markDraft(bitmap_w < this.frameSize() ? bitmap_w : 0);
     this.frameHeader = header;
     this.render.classList.toggle("busy", !!header.busy);  // the server is loaded: drafts are lighter
     this.canvas.dataset.seq = header.seq;

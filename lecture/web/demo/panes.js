@@ -29,7 +29,9 @@ export class FramePane {
     if (!this.visible) return;
     if (this.inFlight !== null) { this.dirty = true; return; }
     const d = this.demo;
-    const msg = { type: "frame", slot: this.slot, view: d.id, seq: ++d.auxSeq, size: moving ? this.sizes[0] : this.sizes[1],
+    // a draft at the demo's measured draft size, in proportion (demo/demo.js draftSize), at most its own
+    const draft = Math.max(64, Math.min(this.sizes[0], Math.round(this.sizes[0] * d.draft.size / 320 / 64) * 64));
+    const msg = { type: "frame", slot: this.slot, view: d.id, seq: ++d.auxSeq, size: moving ? draft : this.sizes[1],
       params: this.params() };
     if (moving) msg.draft = true;
     if (d.transport.send(msg)) { this.inFlight = msg.seq; this.dirty = false; this.moving = moving; }
