@@ -5,7 +5,8 @@ A client sends what the page sends during a 60 Hz drag on the GGX slide (lecture
 demo/plotpanes.js): one frame in flight (a draft while the slider moves, sized as the page sizes it
 to its measured cost, the full 512 px frame when it rests), each 2D plot (curve_D, polar) of a
 newer state in the same message as the frame request, the 3D lobe once the slider rests. Latency
-is from an input to the arrival of the first frame whose parameters are at least that new (what the page's slider_to_paint measures, less the decode).
+is from an input to the arrival of the first frame whose parameters are at least that new (what
+the page's slider_to_paint measures, less the decode).
 Clients run in separate processes (4 at most), never in the server's, on the same machine.
 """
 from __future__ import annotations
