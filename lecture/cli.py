@@ -15,10 +15,7 @@ import numpy as np
 from lecture import __version__
 from lecture.deck.figures import FigureError, declared_figures
 from lecture.deck.slides import SLIDES_DIR, SlideError, load_deck
-from lecture.export import handout, static
 from lecture.export.figures import export
-from lecture.export.handout import HandoutError
-from lecture.export.static import StaticError
 from lecture.gpu import gl, plotfig
 from lecture.gpu.render import BACKGROUND, Renderer
 from lecture.gpu.still import png_bytes, render_image, save_png
@@ -29,7 +26,6 @@ from lecture.model.conventions import jsonable
 from lecture.model.dfg import brdf_lut
 from lecture.model.params import PARAMS, VIEWS, ParamError, parse_sets, validate
 from lecture.model.scene import keyIntensity, keyLight, lightPosition
-from lecture.serve.launch import serve
 
 
 def _files(args) -> dict:
@@ -321,7 +317,12 @@ def cmd_figures(args):
     print(f"wrote {len(results)} figures ({n} files) under {out} in {time.perf_counter() - t0:.1f} s")
 
 
+# the static copy, the handout and the server are imported by their commands only: together they
+# took 0.8 s of every command's start (FastAPI, Playwright), the figures' and renders' included
 def cmd_static(args):
+    from lecture.export import static
+    from lecture.export.static import StaticError
+
     try:
         r = static.build(args.out, args.only, args.steps, args.jobs)
     except (StaticError, SlideError) as e:
@@ -334,6 +335,9 @@ def cmd_static(args):
 
 
 def cmd_handout(args):
+    from lecture.export import handout
+    from lecture.export.handout import HandoutError
+
     try:
         r = handout.build(args.out, args.notes, args.fragments, args.url, args.only)
     except HandoutError as e:
@@ -344,6 +348,7 @@ def cmd_handout(args):
 
 
 def cmd_serve(args):
+    from lecture.serve.launch import serve
 
     # the user's files reach the render workers through the environment; checked here first
     for _, path, var, _ in _user_files(args):

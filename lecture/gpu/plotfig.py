@@ -8,11 +8,7 @@ import io
 import math
 import re
 
-import matplotlib
-import matplotlib.patheffects as pe
 import numpy as np
-from matplotlib.figure import Figure
-from matplotlib.ticker import MaxNLocator
 
 from lecture.model.display import LOG_DECADES, luminance, nice_ceiling
 from lecture.model.plotdata import FORMATS, OVERLAY_COLORS, TONE_STOPS, PlotError, plot_data
@@ -58,6 +54,9 @@ def figure(kind: str, P: dict, fmt: str = "png", *, overlay=(), size=(6.4, 4.8),
     others = [(plot_data(kind, Q, **kw), _diff_label(kind, P, Q)) for Q in overlay]
     rc = {"svg.hashsalt": SVG_HASHSALT, "svg.fonttype": "path", "pdf.compression": 6,
           "font.size": 9, "axes.titlesize": 10, "path.simplify": False}
+    import matplotlib  # here: importing it takes 0.7 s, and a render worker that draws no figure never needs it
+    from matplotlib.figure import Figure
+
     with matplotlib.rc_context(rc):
         fig = Figure(figsize=size, dpi=dpi, layout="constrained")
         if kind == "polar":
@@ -67,7 +66,8 @@ def figure(kind: str, P: dict, fmt: str = "png", *, overlay=(), size=(6.4, 4.8),
         else:
             _draw_curve(fig, main, others, log)
         buf = io.BytesIO()
-        fig.savefig(buf, format=fmt, dpi=dpi, metadata=_META[fmt], facecolor="white")
+        extra = {"pil_kwargs": {"compress_level": 1}} if fmt == "png" else {}  # as lecture.gpu.still.PNG_LEVEL
+        fig.savefig(buf, format=fmt, dpi=dpi, metadata=_META[fmt], facecolor="white", **extra)
     data = buf.getvalue()
     if fmt == "svg":
         data = _stable_svg_ids(data)
@@ -145,6 +145,8 @@ def _draw_polar(fig, main, others, log):
         ax.set_rticks(ticks)
         ax.set_yticklabels([f"{top * 10.0 ** (t - dec):.3g}" for t in ticks])
     else:  # a few radius ticks: their labels lie along the horizon and must not run into each other
+        from matplotlib.ticker import MaxNLocator
+
         ax.yaxis.set_major_locator(MaxNLocator(4))
     ax.set_thetagrids(np.arange(-90, 91, 30))
     ax.set_title(main["title"] + (" (log radius)" if log else "") + "\nradius: " + main["y_label"])
@@ -159,6 +161,8 @@ def _casing(color, background="#ffffff"):
     lum = lambda h: float(luminance(np.array([int(h[i:i + 2], 16) / 255 for i in (1, 3, 5)])))  # noqa: E731
     if abs(lum(color) - lum(background)) > 0.35:
         return None
+    import matplotlib.patheffects as pe
+
     return [pe.Stroke(linewidth=2.6, foreground="0.35"), pe.Normal()]
 
 

@@ -10,7 +10,6 @@ from collections import OrderedDict
 
 import moderngl
 import numpy as np
-import trimesh
 
 from lecture.gpu import gl, ibl
 from lecture.gpu.shaders import source, source_with
@@ -127,6 +126,8 @@ def _release_framebuffer(fbo) -> None:
 
 def _mesh(shape: str):
     """Positions and smooth vertex normals of a trimesh shape, scaled into the unit ball."""
+    import trimesh  # here: importing it takes 0.7 s (scipy), and most workers draw no mesh
+
     if shape == "icosphere":
         m = trimesh.creation.icosphere(subdivisions=2, radius=1.0)
     elif shape == "shadow_scene":

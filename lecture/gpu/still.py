@@ -79,10 +79,16 @@ def render_image(renderer, P: dict, size: int, supersample: int = SUPERSAMPLE) -
     return downsample(img, ss, linear_light(P))
 
 
+# zlib level 1: a 2048 px figure encodes in 0.21 s and 0.84 MB, where level 6 (Pillow's default)
+# took 0.46 s for 0.53 MB; the same pixels either way
+PNG_LEVEL = 1
+
+
 def png_bytes(img: np.ndarray) -> bytes:
     """Deterministic PNG (lecture.gpu.still.save_png's encoding), as bytes."""
     buf = io.BytesIO()
-    Image.fromarray(np.ascontiguousarray(img[..., :3])).save(buf, format="PNG", optimize=False)
+    Image.fromarray(np.ascontiguousarray(img[..., :3])).save(buf, format="PNG", optimize=False,
+                                                             compress_level=PNG_LEVEL)
     return buf.getvalue()
 
 
@@ -134,7 +140,8 @@ def compose(tiles: list[list[np.ndarray]], labels: list[list[str]], title: str =
 def save_png(img: np.ndarray, path) -> None:
     """Deterministic PNG (no timestamps in the file: same pixels, same bytes)."""
     Path(path).parent.mkdir(parents=True, exist_ok=True)
-    Image.fromarray(np.ascontiguousarray(img[..., :3])).save(path, format="PNG", optimize=False)
+    Image.fromarray(np.ascontiguousarray(img[..., :3])).save(path, format="PNG", optimize=False,
+                                                             compress_level=PNG_LEVEL)
 
 
 

@@ -10,11 +10,14 @@ lights sit where lecture.model.scene.keyLight puts them.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
-import trimesh
 
 from lecture.model.scene import keyLight
+
+if TYPE_CHECKING:  # trimesh is imported where a mesh is made: importing it takes 0.7 s (scipy)
+    import trimesh
 
 TILT_DEG = 35.0  # the scene turned about x, its top towards the camera
 TURN_DEG = -30.0  # and first about y
@@ -29,6 +32,8 @@ NEAR_FAR_MARGIN = 0.05
 def _tilt() -> np.ndarray:
     """Scene frame -> scene space: turned TURN_DEG about y (the box shows two faces), then tilted
     TILT_DEG about x (the ground seen from above)."""
+    import trimesh
+
     tilt = trimesh.transformations.rotation_matrix(math.radians(TILT_DEG), [1.0, 0.0, 0.0])[:3, :3]
     turn = trimesh.transformations.rotation_matrix(math.radians(TURN_DEG), [0.0, 1.0, 0.0])[:3, :3]
     return tilt @ turn
@@ -45,6 +50,8 @@ def _normalisation() -> tuple[np.ndarray, float]:
 def scene_mesh(normalised: bool = True) -> trimesh.Trimesh:
     """The scene as one trimesh mesh (an icosphere for the ball, boxes), tilted; normalised into the
     unit ball as the renderer draws it (or not)."""
+    import trimesh
+
     parts = []
     for prim in PRIMITIVES:
         if prim[0] == "sphere":
