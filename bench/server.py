@@ -31,7 +31,7 @@ DEMO, PLOTS = "ggx", ("curve_D", "polar")
 HZ, REST_SIZE = 60.0, 512
 # the page's draft sizing (lecture/web/demo/demo.js: DRAFT_BUDGET_MS, DRAFT_SIZES, nextDraftSize,
 # measureDraft), with the time from the request to the frame's arrival as the cost (no decode here)
-DRAFT_BUDGET_MS, DRAFT_SIZES = 30.0, (128, 192, 256, 320, 384, 448, 512)
+DRAFT_BUDGET_MS, DRAFT_SIZES = 20.0, (128, 192, 256, 320)
 # PBR_BENCH_DRAFT=N: every client's drafts at N px, not sized to their cost (to compare the two)
 FIXED_DRAFT = int(os.environ.get("PBR_BENCH_DRAFT", "0"))
 DRAFT_START = FIXED_DRAFT or 320

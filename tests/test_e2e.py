@@ -115,7 +115,7 @@ def test_keyboard_navigation_slider_and_final_state(server, chromium):
 
 
 def test_drafts_are_sized_to_the_measured_cost_and_labelled(server, chromium):
-    """A draft's size follows its measured cost (request to decoded bitmap): over the 30 ms budget
+    """A draft's size follows its measured cost (request to decoded bitmap): over the 20 ms budget
     the size steps down the ladder, well under it steps up, never above the resting frame's size.
     During a drag the draft on screen is labelled with its size; the resting frame is full size and
     unlabelled."""
@@ -124,21 +124,22 @@ def test_drafts_are_sized_to_the_measured_cost_and_labelled(server, chromium):
     page.goto(f"{server}/#/{DEMO}")
     wait_painted(page, DEMO)
     step = page.evaluate("import('/static/demo/demo.js').then(m => [m.DRAFT_BUDGET_MS, m.DRAFT_SIZES,"
-                         " m.nextDraftSize(320, 45), m.nextDraftSize(320, 10), m.nextDraftSize(320, 25),"
-                         " m.nextDraftSize(128, 200), m.nextDraftSize(512, 1)])")
+                         " m.nextDraftSize(320, 30), m.nextDraftSize(256, 10), m.nextDraftSize(256, 15),"
+                         " m.nextDraftSize(128, 200), m.nextDraftSize(320, 1)])")
     budget, ladder, slow, fast, fits, floor, top = step
-    assert budget == 30 and ladder[0] == 128 and ladder[-1] == 512
-    assert (slow, fast, fits, floor, top) == (256, 384, 320, 128, 512)
+    assert budget == 20 and ladder == [128, 192, 256, 320]
+    assert (slow, fast, fits, floor, top) == (256, 320, 256, 128, 320)
     # the demo's own measurements: slow drafts take it down the ladder, fast ones up to the full size
     sizes = page.evaluate("""d => { const x = window.__pbrTest.demos.get(d), full = x.frameSize(), out = [];
-        x.draft = { size: 320, cost: null, samples: 0 };
+        x.draft = { size: 320, cost: null, samples: 0, budget: 20 };
         for (let i = 0; i < 12; i++) { x.measureDraft(x.draftSize(full), 90); out.push(x.draftSize(full)); }
         for (let i = 0; i < 40; i++) { x.measureDraft(x.draftSize(full), 1); out.push(x.draftSize(full)); }
         return [full, out]; }""", DEMO)
     full, seen = sizes
-    assert seen[11] == 128 and 128 < seen[-1] <= min(512, full) and seen[-1] < full, (full, seen)
+    assert seen[11] == 128 and seen[-1] == max(s for s in ladder if s < full), (full, seen)
     assert all(abs(ladder.index(b) - ladder.index(a)) <= 1 for a, b in zip(seen, seen[1:])), seen
-    page.evaluate("d => { window.__pbrTest.demos.get(d).draft = { size: 320, cost: null, samples: 0 }; }", DEMO)
+    page.evaluate("d => { window.__pbrTest.demos.get(d).draft = { size: 320, cost: null, samples: 0, budget: 20 }; }",
+                  DEMO)
     # a drag: the drafts painted carry their label; at rest the label is gone and the frame is whole
     slider = page.locator(f"#{DEMO} input[name=roughness]")
     box = slider.bounding_box()

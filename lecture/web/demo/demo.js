@@ -29,9 +29,11 @@ import { Description } from "./describe.js";
 const DRAG_MS = 120;
 // a draft's size follows what a draft costs here: the page measures each draft from its request to
 // its decoded bitmap and takes the largest size of the ladder whose cost, scaled by its area, fits
-// the budget (two 60 Hz frames); measured, not fixed, it is smaller on a loaded server or a slow
-// machine and larger on a fast one, and never above the resting frame's size
-export const DRAFT_BUDGET_MS = 30, DRAFT_SIZES = [128, 192, 256, 320, 384, 448, 512];
+// the budget (a little over one 60 Hz frame); measured, not fixed, it is smaller on a loaded server
+// or a slow machine. The ladder stops at 320: larger drafts measured within the budget on a quiet
+// machine but cost the browser and the server more than they saved (slider_to_paint p50 11.6 ms
+// with 320 px drafts, 21-23 ms with 512 px, make bench's GGX drag)
+export const DRAFT_BUDGET_MS = 20, DRAFT_SIZES = [128, 192, 256, 320];
 const DRAFT_START = 320;
 
 // the draft size for a cost of ``costMs`` measured at ``size``: one step of the ladder at a time,
@@ -59,7 +61,8 @@ export class Demo extends EventTarget {
     this.seq = 0; this.auxSeq = 0; this.drawnSeq = -1; this.inFlight = null; this.dirty = false;
     this.version = 0; this.pendingInputs = []; this.requestedVersion = {};
     this.framePainted = false; this.firstFrameWaiters = [];
-    this.draft = { size: DRAFT_START, cost: null, samples: 0 };  // the draft size and its measured cost
+    // the draft size, its measured cost (ms), the samples since its last step, the budget (ms)
+    this.draft = { size: DRAFT_START, cost: null, samples: 0, budget: DRAFT_BUDGET_MS };
     this.panes = {};
     const { params, errors } = deck.url.read(this.id, this.decl);
     this.params = params; this.urlErrors = errors;
@@ -242,7 +245,7 @@ export class Demo extends EventTarget {
     if (size !== d.size) Object.assign(d, { size, cost: null, samples: 0 });  // capped by the full size
     d.cost = d.cost === null ? ms : 0.7 * d.cost + 0.3 * ms;
     if (++d.samples < 3) return;
-    const next = nextDraftSize(d.size, d.cost);
+    const next = nextDraftSize(d.size, d.cost, d.budget);
     if (next !== d.size) { d.cost *= (next / d.size) ** 2; d.size = next; d.samples = 0; }
   }
   requestFrame(evenIfOut = false) {
