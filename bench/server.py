@@ -237,6 +237,65 @@ def _summary(results: dict, name: str, clients: list[dict]):
         results[f"{name}_draft_px_p50"] = float(np.percentile(sizes, 50))
 
 
+def _cpu_s(pids) -> float:
+    """CPU seconds (user + system, every thread) the processes have used so far; 0 for one gone."""
+    tick, total = os.sysconf("SC_CLK_TCK"), 0.0
+    for pid in pids:
+        try:
+            f = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
+            total += (int(f[11]) + int(f[12])) / tick
+        except (OSError, IndexError, ValueError):
+            pass
+    return total
+
+
+def _server_pids(url) -> list[int]:
+    h = _health(url)
+    workers = [p for pids in h["workers"].values() for p in pids]
+    return ([h["pid"]] if "pid" in h else []) + workers
+
+
+def _capacity_child(q, sizes, runs):
+    """In a process of its own, as a render worker: the CPU time of one frame (render and JPEG) at
+    each size, and of one 2D plot, medians over ``runs`` new states."""
+    from lecture.deck.slides import demo_of
+    from lecture.serve import jobs
+
+    jobs.init_offline_worker()
+    demo = demo_of(DEMO)
+    out = {}
+    for size in sizes:
+        ts = []
+        for i in range(runs + 3):
+            P = demo.validate({"roughness": 0.1 + 0.8 * i / (runs + 3)})
+            t0 = time.process_time()
+            jobs.job_frame(P, size, "jpeg", 75)
+            ts.append((time.process_time() - t0) * 1e3)
+        out[size] = float(np.median(ts[3:]))
+    ts = []
+    for i in range(runs):
+        P = demo.validate({"roughness": 0.1 + 0.8 * i / runs})
+        for kind in PLOTS:
+            t0 = time.process_time()
+            jobs.job_plot(kind, P, {})
+            ts.append((time.process_time() - t0) * 1e3)
+    out["plot"] = float(np.median(ts))
+    q.put(out)
+
+
+def capacity(results: dict, sizes=(128, 192, 256, 320, 512), runs: int = 40) -> dict:
+    ctx = mp.get_context("spawn")
+    q = ctx.Queue()
+    proc = ctx.Process(target=_capacity_child, args=(q, sizes, runs), daemon=True)
+    proc.start()
+    out = q.get(timeout=600)
+    proc.join(30)
+    for size in sizes:
+        results[f"capacity_frame_cpu_ms_{size}"] = out[size]
+    results["capacity_plot_cpu_ms"] = out["plot"]
+    return out
+
+
 def _health(url):
     with urllib.request.urlopen(url + "/healthz", timeout=10) as r:
         return json.loads(r.read())
@@ -278,8 +337,15 @@ def bench_server(results: dict):
         run_clients(url, 1, 1.0)  # warm the page path
         _summary(results, "server_1_client", run_clients(url, 1, 4.0))
         _summary(results, "server_20_clients", run_clients(url, 20, 4.0))
+        pids = _server_pids(url)
+        cpu0, t0 = _cpu_s(pids), time.perf_counter()
         crowd = run_clients(url, 40, 4.0)
+        cpu1, t1 = _cpu_s(pids), time.perf_counter()
         _summary(results, "server_40_clients", crowd)
+        # the server's side of it (its event loop and its workers), per frame delivered with its plots
+        frames = sum(c["frames"] for c in crowd)
+        results["server_40_clients_server_cores"] = (cpu1 - cpu0) / (t1 - t0)
+        results["server_40_clients_server_cpu_ms_per_frame"] = (cpu1 - cpu0) * 1e3 / max(1, frames)
         results["worker_kill_gap_40_clients_baseline_ms"] = float(max(c["gap_ms"] for c in crowd))
         _summary(results, "server_1_client_after", run_clients(url, 1, 4.0))
         # a worker killed mid-drag: the longest gap between frames, and the same drag without a kill
@@ -301,6 +367,18 @@ def bench_server(results: dict):
             results[f"worker_{name}_gap_40_clients_ms_p50"] = float(np.median(g))
             results[f"worker_{name}_gap_40_clients_final_frames_missing"] = sum(c["final_ms"] is None for c in crowd)
             _wait_warm(url)
+        # the capacity model (docs/speed.md): a frame's CPU at each draft size in a worker, and what the
+        # 40 clients' run spent per frame beyond its render: frames per core-second at each size, and
+        # the students one core serves at 10 frames/s each
+        cap = capacity(results)
+        draft = results.get("server_40_clients_draft_px_p50", 128)
+        near = min((s for s in cap if s != "plot"), key=lambda s: abs(s - draft))
+        overhead = max(0.0, results["server_40_clients_server_cpu_ms_per_frame"] - cap[near])
+        results["capacity_overhead_cpu_ms_per_frame"] = overhead
+        for size in (s for s in cap if s != "plot"):
+            fpcs = 1e3 / (cap[size] + overhead)
+            results[f"capacity_frames_per_core_s_{size}"] = fpcs
+            results[f"capacity_students_per_core_{size}"] = fpcs / 10.0
         # two 4096 px exports during a drag (they run in the heavy worker, SCHED_IDLE)
         threads = _exports(url)
         time.sleep(1.0)

@@ -283,8 +283,9 @@ def _pick_points(pl, points, dirs, values, size, most: int = 1500) -> list:
     d = np.asarray(dirs)[idx]
     theta = np.degrees(np.arccos(np.clip(d[:, 2], -1, 1)))
     phi = np.degrees(np.arctan2(d[:, 1], d[:, 0]))
-    out = np.c_[x, y, ndc[:, 2], np.asarray(values)[idx], theta, phi]
-    return [[round(float(v), 4 if k < 3 else 6) for k, v in enumerate(row)] for row in out]
+    # the screen position to 4 decimals, the value and the direction to 6 (rounded in numpy)
+    out = np.c_[np.round(np.c_[x, y, ndc[:, 2]], 4), np.round(np.c_[np.asarray(values)[idx], theta, phi], 6)]
+    return out.tolist()
 
 
 def encode(img, fmt="png") -> bytes:
