@@ -336,16 +336,16 @@ def bench_server(results: dict):
                                           "was shared with other work while measured")
         run_clients(url, 1, 1.0)  # warm the page path
         _summary(results, "server_1_client", run_clients(url, 1, 4.0))
-        _summary(results, "server_20_clients", run_clients(url, 20, 4.0))
+        # each crowd with the server's side of it (its event loop and its workers): the cores it used
+        # over the 4 s drag (it idles while the clients connect) and its CPU per frame delivered
         pids = _server_pids(url)
-        cpu0, t0 = _cpu_s(pids), time.perf_counter()
-        crowd = run_clients(url, 40, 4.0)
-        cpu1, t1 = _cpu_s(pids), time.perf_counter()
-        _summary(results, "server_40_clients", crowd)
-        # the server's side of it (its event loop and its workers), per frame delivered with its plots
-        frames = sum(c["frames"] for c in crowd)
-        results["server_40_clients_server_cores"] = (cpu1 - cpu0) / (t1 - t0)
-        results["server_40_clients_server_cpu_ms_per_frame"] = (cpu1 - cpu0) * 1e3 / max(1, frames)
+        for n in (20, 40):
+            cpu0 = _cpu_s(pids)
+            crowd = run_clients(url, n, 4.0)
+            cpu = _cpu_s(pids) - cpu0
+            _summary(results, f"server_{n}_clients", crowd)
+            results[f"server_{n}_clients_server_cores"] = cpu / 4.0
+            results[f"server_{n}_clients_server_cpu_ms_per_frame"] = cpu * 1e3 / max(1, sum(c["frames"] for c in crowd))
         results["worker_kill_gap_40_clients_baseline_ms"] = float(max(c["gap_ms"] for c in crowd))
         _summary(results, "server_1_client_after", run_clients(url, 1, 4.0))
         # a worker killed mid-drag: the longest gap between frames, and the same drag without a kill
@@ -366,6 +366,9 @@ def bench_server(results: dict):
             results[f"worker_{name}_gap_40_clients_ms"] = float(max(g))
             results[f"worker_{name}_gap_40_clients_ms_p50"] = float(np.median(g))
             results[f"worker_{name}_gap_40_clients_final_frames_missing"] = sum(c["final_ms"] is None for c in crowd)
+            # what the fault added to the longest gap the same load has without it
+            results[f"worker_{name}_gap_40_clients_added_ms"] = (results[f"worker_{name}_gap_40_clients_ms"]
+                                                                 - results["worker_kill_gap_40_clients_baseline_ms"])
             _wait_warm(url)
         # the capacity model (docs/speed.md): a frame's CPU at each draft size in a worker, and what the
         # 40 clients' run spent per frame beyond its render: frames per core-second at each size, and
@@ -379,6 +382,11 @@ def bench_server(results: dict):
             fpcs = 1e3 / (cap[size] + overhead)
             results[f"capacity_frames_per_core_s_{size}"] = fpcs
             results[f"capacity_students_per_core_{size}"] = fpcs / 10.0
+        # the model's check on the other crowd: its frames/s from the cores its server used
+        d20 = results.get("server_20_clients_draft_px_p50", 128)
+        s20 = min((s for s in cap if s != "plot"), key=lambda s: abs(s - d20))
+        results["capacity_20_clients_fps_predicted"] = (results["server_20_clients_server_cores"]
+                                                        * results[f"capacity_frames_per_core_s_{s20}"])
         # two 4096 px exports during a drag (they run in the heavy worker, SCHED_IDLE)
         threads = _exports(url)
         time.sleep(1.0)
