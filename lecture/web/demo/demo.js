@@ -339,6 +339,7 @@ export class Demo extends EventTarget {
     }
     if (this.dirty) this.requestFrame();          // the newest slider state goes out at once
     else this.plots.flush();                      // plots left behind with no frame to ride
+    if (sent && !sent.draft) this.plots.frameDone();  // a lobe that waited for this resting frame
     const bitmap = await decodeJpeg(payload);
     const tDecoded = performance.now();
     if (sent && sent.draft) this.measureDraft(sent.size, tDecoded - sent.at);

@@ -125,6 +125,11 @@ export class PlotPanes {
   unbundle(list) { for (const p of list) { const st = this.state[p.plot]; if (st && st.inFlight === p.seq) st.inFlight = null; } }
   // the frame request they rode with was refused as a whole: none of them will be answered
   refused(frameSeq) { for (const st of Object.values(this.state)) if (st.ride === frameSeq && st.inFlight !== null) { st.inFlight = null; st.dirty = true; } }
+  // the demo's resting frame came: the lobe that waited for it goes out now
+  frameDone() {
+    const st = this.state.lobe;
+    if (st && st.afterFrame) { st.afterFrame = false; clearTimeout(st.timer); this.request("lobe"); }
+  }
   // the plots that wait for a frame to ride with, when none is coming: sent on their own
   flush() { for (const [kind, st] of Object.entries(this.state)) if (kind !== "lobe" && st.dirty && st.inFlight === null) this.request(kind); }
 
@@ -140,9 +145,15 @@ export class PlotPanes {
     }
     if (kind === "lobe" && !rotating) {
       // the 3D lobe costs tens of ms of CPU: while a slider moves it follows once the slider
-      // rests (120 ms), so the render and the 2D plots keep their frame rate
+      // rests (120 ms), so the render and the 2D plots keep their frame rate; and it waits for the
+      // resting frame in flight (its CPU would delay that frame's render on the same cores)
       clearTimeout(st.timer);
       if (demo.moving()) { st.timer = setTimeout(() => this.request(kind), 130); return; }
+      if (demo.inFlight !== null && !demo.inFlightDraft) {
+        st.afterFrame = true;
+        st.timer = setTimeout(() => { st.afterFrame = false; this.request(kind); }, 400);  // it comes anyway
+        return;
+      }
     }
     const msg = { type: kind === "lobe" ? "lobe" : "plot", view: demo.id, seq: ++demo.auxSeq, params: demo.requestParams() };
     if (kind === "lobe") msg.options = { azimuth: ((st.az % 360) + 360) % 360, elevation: st.el, size: 320 };
