@@ -225,7 +225,7 @@ class Session(Client):
         if info["type"] == "frame":
             meta, data = result
             # server_ms: from the request's arrival to its reply queued (render_ms of it in the worker)
-            h = json.dumps({**base, **meta, "slot": info["slot"], "busy": busy,
+            h = json.dumps({**base, **meta, "slot": info["slot"], "busy": busy, "draft": job.draft,
                             "server_ms": round((time.monotonic() - job.t) * 1e3, 2)}).encode()
             self._post(job.slot, True, (struct.pack("<I", len(h)) + h, data))
             if self.metrics is not None:

@@ -349,7 +349,7 @@ export class Demo extends EventTarget {
     if (stats.timeline.draws.length < 3) stats.timeline.draws.push([header.seq, performance.now()]);
     const bitmap_w = bitmap.width;
     this.show(bitmap);
-    this.markDraft(bitmap_w < this.frameSize() ? bitmap_w : 0);
+    this.markDraft(header.draft ? bitmap_w : 0);  // the server's (or the room's) word: a draft
     this.frameHeader = header;
     this.render.classList.toggle("busy", !!header.busy);  // the server is loaded: drafts are lighter
     this.canvas.dataset.seq = header.seq;
