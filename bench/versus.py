@@ -5,7 +5,8 @@ then `make setup` in it). In turns, each measured ``--rounds`` times with nothin
 
 - crowd: 40 page-like clients (bench/server.py page_client) dragging at once against the server
   each tree starts as the README does (`make serve`); the older tree's clients send the fixed
-  320 px drafts its page sent (PBR_BENCH_DRAFT=320), this tree's size them as its page does;
+  320 px drafts its page sent (PBR_BENCH_DRAFT=320; ``--old-drafts 0``: an older tree whose page
+  sizes its drafts as this one's does), this tree's size them as its page does;
 - figures: `pbr-lecture figures` of the slides both decks declare figures for;
 - static: `pbr-lecture static` of the demos both decks have (``--static``: a few minutes each).
 
@@ -74,9 +75,9 @@ def _cli(tree: Path, args: list[str]) -> float:
     return time.perf_counter() - t0
 
 
-def _crowd(tree: Path, old: bool, clients: int) -> dict:
-    if old:
-        os.environ["PBR_BENCH_DRAFT"] = "320"
+def _crowd(tree: Path, old: bool, clients: int, old_drafts: int = 320) -> dict:
+    if old and old_drafts:
+        os.environ["PBR_BENCH_DRAFT"] = str(old_drafts)
     else:
         os.environ.pop("PBR_BENCH_DRAFT", None)
     with serve(tree) as url:
@@ -94,6 +95,8 @@ def main(argv=None) -> int:
     ap.add_argument("--clients", type=int, default=40)
     ap.add_argument("--static", action="store_true", help="the static copy too (minutes per round)")
     ap.add_argument("--skip", action="append", default=[], choices=["crowd", "figures"])
+    ap.add_argument("--old-drafts", type=int, default=320,
+                    help="the older tree's clients' fixed draft size (its page's); 0: sized as this page sizes them")
     a = ap.parse_args(argv)
     trees = {"old": a.old.resolve(), "new": ROOT}
     figs = sorted(_deck_ids(trees["old"], "figures") & {s.id for s in load_deck() if s.meta.get("figures")})
@@ -104,7 +107,7 @@ def main(argv=None) -> int:
         for name, tree in trees.items():
             r: dict = {"round": i, "tree": name, "load_before": os.getloadavg()[0]}
             if "crowd" not in a.skip:
-                r["crowd"] = _crowd(tree, name == "old", a.clients)
+                r["crowd"] = _crowd(tree, name == "old", a.clients, a.old_drafts)
             with tempfile.TemporaryDirectory() as d:
                 if "figures" not in a.skip:
                     r["figures_s"] = _cli(tree, ["figures", "--out", d + "/f", *sum((["--only", s] for s in figs), [])])

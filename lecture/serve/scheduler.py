@@ -33,7 +33,7 @@ PLOT_DEFER_S = 0.15     # a plot waits for its page's frames at most this long
 BUSY_FACTOR = 2         # queued renders per worker above which the server counts as busy
 BUSY_DRAFT_SCALE = 0.6  # while busy, a draft is rendered at this fraction of the size its page asked
 ACTIVE_S = 2.0          # a connection that asked within this is active (for the fair share)
-PLOT_BUSY_S = 0.25      # while busy, a page's plot of one kind is updated at most this often
+PLOT_BUSY_S = 0.5       # while busy, a page's plot of one kind is updated at most this often
 
 
 def busy_draft_size(size: int) -> int:
