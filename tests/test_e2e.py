@@ -5,6 +5,7 @@ from __future__ import annotations
 import base64
 import io
 import os
+import time
 import urllib.request
 
 import numpy as np
@@ -140,20 +141,25 @@ def test_drafts_are_sized_to_the_measured_cost_and_labelled(server, chromium):
     assert all(abs(ladder.index(b) - ladder.index(a)) <= 1 for a, b in zip(seen, seen[1:])), seen
     page.evaluate("d => { window.__pbrTest.demos.get(d).draft = { size: 320, cost: null, samples: 0, budget: 20 }; }",
                   DEMO)
-    # a drag: the drafts painted carry their label; at rest the label is gone and the frame is whole
+    # a drag: the drafts painted carry their label; at rest the label is gone and the frame is whole.
+    # The label of every paint is recorded in the page (a busy machine paints few drafts): the drag
+    # goes on, back and forth, until one is painted or 15 s have passed
+    page.evaluate("""d => { const x = window.__pbrTest.demos.get(d), mark = x.markDraft.bind(x);
+        x.labels = []; x.markDraft = (px) => { mark(px); if (px) x.labels.push(x.draftMark.textContent); }; }""", DEMO)
     slider = page.locator(f"#{DEMO} input[name=roughness]")
     box = slider.bounding_box()
     y = box["y"] + box["height"] / 2
     page.mouse.move(box["x"] + box["width"] * 0.2, y)
     page.mouse.down()
-    labels = []
-    for i in range(1, 31):
-        page.mouse.move(box["x"] + box["width"] * (0.2 + 0.6 * i / 30), y)
+    t_end = time.monotonic() + 15
+    for i in range(1, 10 ** 4):
+        page.mouse.move(box["x"] + box["width"] * (0.2 + 0.6 * abs((i % 60) - 30) / 30), y)
         page.wait_for_timeout(16)
-        labels.append(page.evaluate(f"(() => {{ const m = document.querySelector('#{DEMO} .draft-mark');"
-                                    " return m.hidden ? null : m.textContent; })()"))
+        painted = i >= 30 and page.evaluate(f"window.__pbrTest.demos.get('{DEMO}').labels.length")
+        if painted or time.monotonic() > t_end:
+            break
     page.mouse.up()
-    shown = [t for t in labels if t]
+    shown = page.evaluate(f"window.__pbrTest.demos.get('{DEMO}').labels")
     assert shown, "no draft was labelled during the drag"
     assert all(t.startswith("draft, ") and int(t.split()[1]) in ladder for t in shown), shown
     demo_at_rest(page, DEMO)
